@@ -837,3 +837,48 @@ class Biped:
         u = np.zeros(gen.shape[:-1] + (6,))
         u[:, mm.u_index] = gen @ mm.Binv.T
         return u
+
+    def _chain_terms(self, q, qd, qdd):
+        """Angles, rates and accelerations of the four leg links and the torso (batched)."""
+        tb, pt_l, pt_r, ps_l, ps_r = self._angles(q)
+        _, dt_l, dt_r, ds_l, ds_r = self._angles(qd)
+        _, at_l, at_r, as_l, as_r = self._angles(qdd)
+        return (
+            (tb, qd[..., 0], qdd[..., 0]),
+            {"l": ((pt_l, dt_l, at_l), (ps_l, ds_l, as_l)), "r": ((pt_r, dt_r, at_r), (ps_r, ds_r, as_r))},
+        )
+
+    @staticmethod
+    def _e_acc(phi, dphi, ddphi):
+        """d²/dt² of e(phi) = (sin phi, -cos phi)."""
+        c, s = np.cos(phi), np.sin(phi)
+        return np.stack([c * ddphi - s * dphi**2, s * ddphi + c * dphi**2], axis=-1)
+
+    def com_acceleration_batch(self, q, qd, qdd, mode) -> np.ndarray:
+        """World acceleration of the centre of mass [m/s^2] with the stance foot fixed, (k, 2)."""
+        q = np.atleast_2d(check_vector(q, "q", 5, batch=True))
+        qd = np.atleast_2d(check_vector(qd, "qd", 5, batch=True))
+        qdd = np.atleast_2d(check_vector(qdd, "qdd", 5, batch=True))
+        p = self.params
+        (tb, db, ab), legs = self._chain_terms(q, qd, qdd)
+        # torso com: c l (sin tb, cos tb) -> acceleration
+        c, s = np.cos(tb), np.sin(tb)
+        acc = p.m_body * p.c_body * p.l_body * np.stack(
+            [c * ab - s * db**2, -s * ab - c * db**2], axis=-1
+        )
+        ankle_acc = {}
+        for side, (th, sh) in legs.items():
+            et, es = self._e_acc(*th), self._e_acc(*sh)
+            acc = acc + (p.m_thigh * p.c_thigh + p.m_shank) * p.l_thigh * et
+            acc = acc + p.m_shank * p.c_shank * p.l_shank * es
+            ankle_acc[side] = p.l_thigh * et + p.l_shank * es
+        return acc / self.total_mass - ankle_acc[_STANCE[check_mode(mode)]]
+
+    def ground_reaction_batch(self, q, qd, qdd, mode) -> dict[str, np.ndarray]:
+        """Batched :meth:`ground_reaction`: keys ``force`` (k, 2), ``cop`` (k,), ``ankle_torque`` (k,)."""
+        a = self.com_acceleration_batch(q, qd, qdd, mode)
+        F = self.total_mass * (a + np.array([0.0, self.params.gravity]))
+        tau = self.inverse_dynamics_batch(q, qd, qdd, mode)[:, _ANKLE[_STANCE[mode]]]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cop = np.where(F[:, 1] != 0, -(tau + self.params.ankle_height * F[:, 0]) / F[:, 1], np.nan)
+        return {"force": F, "cop": cop, "ankle_torque": tau}
