@@ -226,7 +226,9 @@ def _require(name, value, lo=None, hi=None, lo_open=False, hi_open=False) -> Non
     if bad:
         lb = "-inf" if lo is None else f"{lo:g}"
         ub = "inf" if hi is None else f"{hi:g}"
-        rng = f"{'(' if lo_open or lo is None else '['}{lb}, {ub}{')' if hi_open or hi is None else ']'}"
+        left = "(" if lo_open or lo is None else "["
+        right = ")" if hi_open or hi is None else "]"
+        rng = f"{left}{lb}, {ub}{right}"
         raise ValueError(f"{name} must be in {rng}, got {value!r}")
 
 
@@ -338,10 +340,14 @@ class Biped:
         """Add thigh and shank hanging from the hip joint frame ``parent`` (link along -y)."""
         p = self.params
         j = model.addJoint(parent, pin.JointModelRZ(), pin.SE3.Identity(), f"hip_{side}")
-        model.appendBodyToJoint(j, self._inertia("thigh", -p.c_thigh * p.l_thigh), pin.SE3.Identity())
+        model.appendBodyToJoint(
+            j, self._inertia("thigh", -p.c_thigh * p.l_thigh), pin.SE3.Identity()
+        )
         down = pin.SE3(np.eye(3), np.array([0.0, -p.l_thigh, 0.0]))
         k = model.addJoint(j, pin.JointModelRZ(), down, f"knee_{side}")
-        model.appendBodyToJoint(k, self._inertia("shank", -p.c_shank * p.l_shank), pin.SE3.Identity())
+        model.appendBodyToJoint(
+            k, self._inertia("shank", -p.c_shank * p.l_shank), pin.SE3.Identity()
+        )
         frames[f"knee_{side}"] = (k, pin.SE3.Identity())
         frames[f"ankle_{side}"] = (k, pin.SE3(np.eye(3), np.array([0.0, -p.l_shank, 0.0])))
 
@@ -354,11 +360,15 @@ class Biped:
         frames: dict = {}
         root = pin.SE3(np.eye(3), np.array([0.0, p.ankle_height, 0.0]))
         a = model.addJoint(0, pin.JointModelRZ(), root, f"ankle_{st}")
-        model.appendBodyToJoint(a, self._inertia("shank", (1 - p.c_shank) * p.l_shank), pin.SE3.Identity())
+        model.appendBodyToJoint(
+            a, self._inertia("shank", (1 - p.c_shank) * p.l_shank), pin.SE3.Identity()
+        )
         frames[f"ankle_{st}"] = (a, pin.SE3.Identity())
         up_s = pin.SE3(np.eye(3), np.array([0.0, p.l_shank, 0.0]))
         k = model.addJoint(a, pin.JointModelRZ(), up_s, f"knee_{st}")
-        model.appendBodyToJoint(k, self._inertia("thigh", (1 - p.c_thigh) * p.l_thigh), pin.SE3.Identity())
+        model.appendBodyToJoint(
+            k, self._inertia("thigh", (1 - p.c_thigh) * p.l_thigh), pin.SE3.Identity()
+        )
         frames[f"knee_{st}"] = (k, pin.SE3.Identity())
         up_t = pin.SE3(np.eye(3), np.array([0.0, p.l_thigh, 0.0]))
         h = model.addJoint(k, pin.JointModelRZ(), up_t, f"hip_{st}")
@@ -479,11 +489,19 @@ class Biped:
         p = self.params
         _, pt_l, pt_r, ps_l, ps_r = self._angles(q)
         p_l = np.stack(
-            [p.l_thigh * np.sin(pt_l) + p.l_shank * np.sin(ps_l),
-             -p.l_thigh * np.cos(pt_l) - p.l_shank * np.cos(ps_l)], axis=-1)
+            [
+                p.l_thigh * np.sin(pt_l) + p.l_shank * np.sin(ps_l),
+                -p.l_thigh * np.cos(pt_l) - p.l_shank * np.cos(ps_l),
+            ],
+            axis=-1,
+        )
         p_r = np.stack(
-            [p.l_thigh * np.sin(pt_r) + p.l_shank * np.sin(ps_r),
-             -p.l_thigh * np.cos(pt_r) - p.l_shank * np.cos(ps_r)], axis=-1)
+            [
+                p.l_thigh * np.sin(pt_r) + p.l_shank * np.sin(ps_r),
+                -p.l_thigh * np.cos(pt_r) - p.l_shank * np.cos(ps_r),
+            ],
+            axis=-1,
+        )
         return p_l, p_r
 
     def ankle_jacobians(self, q) -> tuple[np.ndarray, np.ndarray]:
@@ -845,7 +863,10 @@ class Biped:
         _, at_l, at_r, as_l, as_r = self._angles(qdd)
         return (
             (tb, qd[..., 0], qdd[..., 0]),
-            {"l": ((pt_l, dt_l, at_l), (ps_l, ds_l, as_l)), "r": ((pt_r, dt_r, at_r), (ps_r, ds_r, as_r))},
+            {
+                "l": ((pt_l, dt_l, at_l), (ps_l, ds_l, as_l)),
+                "r": ((pt_r, dt_r, at_r), (ps_r, ds_r, as_r)),
+            },
         )
 
     @staticmethod
@@ -863,8 +884,11 @@ class Biped:
         (tb, db, ab), legs = self._chain_terms(q, qd, qdd)
         # torso com: c l (sin tb, cos tb) -> acceleration
         c, s = np.cos(tb), np.sin(tb)
-        acc = p.m_body * p.c_body * p.l_body * np.stack(
-            [c * ab - s * db**2, -s * ab - c * db**2], axis=-1
+        acc = (
+            p.m_body
+            * p.c_body
+            * p.l_body
+            * np.stack([c * ab - s * db**2, -s * ab - c * db**2], axis=-1)
         )
         ankle_acc = {}
         for side, (th, sh) in legs.items():
@@ -875,10 +899,15 @@ class Biped:
         return acc / self.total_mass - ankle_acc[_STANCE[check_mode(mode)]]
 
     def ground_reaction_batch(self, q, qd, qdd, mode) -> dict[str, np.ndarray]:
-        """Batched :meth:`ground_reaction`: keys ``force`` (k, 2), ``cop`` (k,), ``ankle_torque`` (k,)."""
+        """Batched :meth:`ground_reaction`.
+
+        Returns a dict with ``force`` (k, 2), ``cop`` (k,) and ``ankle_torque`` (k,).
+        """
         a = self.com_acceleration_batch(q, qd, qdd, mode)
         F = self.total_mass * (a + np.array([0.0, self.params.gravity]))
         tau = self.inverse_dynamics_batch(q, qd, qdd, mode)[:, _ANKLE[_STANCE[mode]]]
         with np.errstate(divide="ignore", invalid="ignore"):
-            cop = np.where(F[:, 1] != 0, -(tau + self.params.ankle_height * F[:, 0]) / F[:, 1], np.nan)
+            cop = np.where(
+                F[:, 1] != 0, -(tau + self.params.ankle_height * F[:, 0]) / F[:, 1], np.nan
+            )
         return {"force": F, "cop": cop, "ankle_torque": tau}
