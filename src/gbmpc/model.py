@@ -117,6 +117,10 @@ def check_vector(x, name: str, n: int | tuple[int, ...], batch: bool = False) ->
     ValueError
         If the shape is wrong or any entry is not finite.
     """
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.shape[0] == n:
+        s = float(x @ x)  # NaN or inf if any entry is; a cheap check for the hot path
+        if s == s and s != np.inf:
+            return x
     sizes = (n,) if isinstance(n, int) else tuple(n)
     try:
         a = np.asarray(x, dtype=float)
@@ -300,6 +304,18 @@ class _ModeModel:
     Binv: np.ndarray
     u_index: np.ndarray  # indices of u_I in the 6-vector u
     frames: dict = field(default_factory=dict)
+    P_id: np.ndarray = field(init=False)  # (6, 5): u = P_id @ tau_pin (inverse dynamics)
+    P_fd: np.ndarray = field(init=False)  # (5, 6): tau_pin = P_fd @ u (forward dynamics)
+
+    def __post_init__(self) -> None:
+        n = self.T.shape[0]
+        if n == 5:
+            E = np.zeros((6, 5))
+            E[self.u_index, np.arange(5)] = 1.0
+            self.P_id = E @ self.Binv @ self.T.T
+            self.P_fd = self.Tinv.T @ self.B @ E.T
+        else:
+            self.P_id = self.P_fd = np.eye(n)
 
 
 class Biped:
@@ -667,7 +683,8 @@ class Biped:
         mm = self._mm(mode)
         q = check_vector(q, "q", 5)
         qd = check_vector(qd, "qd", 5)
-        tau = mm.Tinv.T @ (mm.B @ self._u_I(u, mode))
+        u = check_vector(u, "u", (5, 6))
+        tau = mm.P_fd @ u if u.shape[0] == 6 else mm.Tinv.T @ (mm.B @ u)
         return mm.Tinv @ pin.aba(mm.model, mm.data, mm.T @ q, mm.T @ qd, tau)
 
     def inverse_dynamics(self, q, qd, v, mode) -> np.ndarray:
@@ -682,10 +699,7 @@ class Biped:
         q = check_vector(q, "q", 5)
         qd = check_vector(qd, "qd", 5)
         v = check_vector(v, "v", 5)
-        gen = mm.T.T @ pin.rnea(mm.model, mm.data, mm.T @ q, mm.T @ qd, mm.T @ v)
-        u = np.zeros(6)
-        u[mm.u_index] = mm.Binv @ gen
-        return u
+        return mm.P_id @ pin.rnea(mm.model, mm.data, mm.T @ q, mm.T @ qd, mm.T @ v)
 
     def kinetic_energy(self, q, qd, mode) -> float:
         """Kinetic energy ½ q̇ᵀ M_I q̇ [J] (stance foot fixed)."""
