@@ -1,0 +1,350 @@
+"""EdgeSet validation, Graph checks, save/load, GraphSpec and the gait loader."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+from gbmpc.graph import (
+    EdgeSet,
+    Graph,
+    GraphCheckError,
+    GraphSpec,
+    check_impact_structure,
+    load_gait_waypoints,
+    solve_dp,
+)
+from gbmpc.graph.io import _seal
+
+# ---------------------------------------------------------------------------------------
+# A synthetic two-motion graph: motion A = cycle 0→1→2→0, motion B = cycle 3→4→5→3,
+# cross edges 0→3, 3→0, and an extra node 6 whose only edge is 6→0.
+# ---------------------------------------------------------------------------------------
+A_CYCLE = [(0, 1), (1, 2), (2, 0)]
+B_CYCLE = [(3, 4), (4, 5), (5, 3)]
+
+
+def two_cycle_edges(a_progress=1.0, drop=()):
+    pairs = A_CYCLE + B_CYCLE + [(0, 3), (3, 0), (6, 0)]
+    cost = [2.0] * 3 + [1.0] * 3 + [5.0, 5.0, 1.0]
+    prog = [a_progress] * 3 + [0.0] * 6
+    keep = [i for i in range(len(pairs)) if pairs[i] not in drop]
+    return EdgeSet.from_arrays(
+        src=[pairs[i][0] for i in keep],
+        dst=[pairs[i][1] for i in keep],
+        h=np.full(len(keep), 0.1),
+        cost_midpoint=[cost[i] for i in keep],
+        progress=[prog[i] for i in keep],
+    )
+
+
+def make_graph(edges, gammas=(("A", 10.0), ("B", 0.0)), N=6):
+    n = 7
+    subs = {name: solve_dp(edges, n, g, N) for name, g in gammas}
+    return Graph(
+        states=np.arange(n * 10, dtype=float).reshape(n, 10) / 100,
+        modes=["L"] * n,
+        kinds=["regular"] * n,
+        motions=["A"] * 3 + ["B"] * 3 + [""],
+        T=[0.1],
+        edges=edges,
+        subgraphs=subs,
+    )
+
+
+def test_check_ok_on_good_graph():
+    g = make_graph(two_cycle_edges())
+    rep = g.check(raise_on_failure=True)
+    assert rep.ok, rep.summary()
+    assert sorted(rep.motions["A"].cycle.tolist()) == [0, 1, 2]
+    assert sorted(rep.motions["B"].cycle.tolist()) == [3, 4, 5]
+    a = rep.motions["A"]
+    assert a.attractor is None and a.steps_to_cycle[6] == 1 and a.steps_to_cycle[3] == 1
+    assert a.n_scc == 5  # the cycle plus four singletons
+    sw = rep.switch("A", "B")
+    assert sw.possible and sw.max_steps == 3
+    # from 0 the switch costs the cross edge 0→3
+    assert sw.cost[list(sw.starts).index(0)] == pytest.approx(5.0)
+    assert sw.steps[list(sw.starts).index(1)] == 3  # 1→2→0→3
+    assert "A -> B" in rep.summary()
+
+
+def test_check_names_node_without_edge():
+    g = make_graph(two_cycle_edges(drop=[(6, 0)]))
+    rep = g.check()
+    assert not rep.ok
+    assert any("node 6" in f for f in rep.failures)
+    assert rep.motions["A"].missing_nodes.tolist() == [6]
+    with pytest.raises(GraphCheckError, match="node 6"):
+        g.check(raise_on_failure=True)
+
+
+def test_check_reports_attractor():
+    # no progress on A's cycle: both subgraphs lead to B's cheaper cycle
+    g = make_graph(two_cycle_edges(a_progress=0.0))
+    rep = g.check()
+    a = rep.motions["A"]
+    assert a.attractor == "B" and a.cycle_owner == "B"
+    assert any("attractor 'B'" in f for f in rep.failures)
+    assert rep.motions["B"].attractor is None
+
+
+def test_check_reports_stray_and_impossible_switch():
+    # remove the cross edges: A's subgraph cannot reach its cycle from B's nodes
+    g = make_graph(two_cycle_edges(drop=[(0, 3), (3, 0)]))
+    rep = g.check()
+    a = rep.motions["A"]
+    assert a.attractor is None
+    assert sorted(a.stray_nodes.tolist()) == [3, 4, 5] and set(a.stray_targets) == {"B"}
+    assert not rep.switch("A", "B").possible
+    assert "impossible" in rep.switch("B", "A").describe()
+
+
+# ---------------------------------------------------------------------------------------
+# EdgeSet / impact structure
+# ---------------------------------------------------------------------------------------
+def test_edgeset_validation():
+    E = two_cycle_edges()
+    assert len(E) == 9 and E.src.dtype == np.int32 and not E.src.flags.writeable
+    assert np.isnan(E.min_normal).all()
+    base = E.arrays()
+    for field, value, msg in [
+        ("h", np.r_[-1.0, base["h"][1:]], "h"),
+        ("cost_midpoint", np.r_[np.inf, base["cost_midpoint"][1:]], "cost_midpoint"),
+        ("progress", np.r_[np.nan, base["progress"][1:]], "progress"),
+        ("src", base["src"][:-1], "shape"),
+        ("is_impact", np.r_[True, base["is_impact"][1:]], "h"),
+    ]:
+        bad = dict(base)
+        bad[field] = value
+        with pytest.raises(ValueError, match=msg):
+            EdgeSet(**bad)
+    assert E == EdgeSet(**base) and E.subset(np.arange(3)) != E
+    assert len(EdgeSet.concatenate([E.subset([0]), E.subset([1, 2])])) == 3
+
+
+def test_contact_mask():
+    E = EdgeSet.from_arrays(
+        src=[0, 0, 0, 1],
+        dst=[1, 1, 1, 0],
+        h=[0.1, 0.1, 0.1, 0.0],
+        cost_midpoint=[1.0, 1.0, 1.0, 0.0],
+        progress=[0.0] * 4,
+        is_impact=[False, False, False, True],
+        min_normal=[10.0, -1.0, 10.0, np.nan],
+        max_friction=[0.2, 0.2, np.inf, np.nan],
+        cop_min=[-0.1, -0.1, -0.1, np.nan],
+        cop_max=[0.1, 0.1, 0.1, np.nan],
+    )
+    assert E.contact_ok(0.5, 0.15, 0.15).tolist() == [True, False, False, True]
+
+
+def test_impact_structure():
+    E = EdgeSet.from_arrays(
+        src=[0, 1, 2, 2],
+        dst=[1, 2, 0, 1],
+        h=[0.1, 0.0, 0.1, 0.1],
+        cost_midpoint=[1.0, 0.0, 1.0, 1.0],
+        progress=[0.0] * 4,
+        is_impact=[False, True, False, False],
+    )
+    check_impact_structure(E, ["regular", "pre_impact", "post_impact"])
+    bad = E.subset([0, 1, 2, 3]).arrays()
+    bad["dst"] = np.array([1, 2, 0, 2])  # 2 is post-impact, entered by a regular edge
+    with pytest.raises(ValueError, match="post-impact node 2"):
+        check_impact_structure(EdgeSet(**bad), ["regular", "pre_impact", "post_impact"])
+    with pytest.raises(ValueError, match="pre-impact node 1"):
+        check_impact_structure(
+            EdgeSet.concatenate(
+                [
+                    E,
+                    EdgeSet.from_arrays(
+                        src=[1], dst=[0], h=[0.1], cost_midpoint=[1.0], progress=[0.0]
+                    ),
+                ]
+            ),
+            ["regular", "pre_impact", "post_impact"],
+        )
+
+
+# ---------------------------------------------------------------------------------------
+# save / load
+# ---------------------------------------------------------------------------------------
+def spec_dict(tmp_path):
+    return {
+        "motions": [
+            {"name": "A", "gamma": 10.0, "gait": "a.json"},
+            {"name": "B", "gamma": 0, "stand_still": [0, 0.1, -0.1, 0.2, 0.0]},
+        ],
+        "N": 6,
+        "profile": "physical",
+        "R": [1, 1, 2, 2, 1, 1],
+    }
+
+
+def test_save_load_round_trip_bit_exact(tmp_path):
+    g = make_graph(two_cycle_edges())
+    g = Graph(**{**g.__dict__, "spec": GraphSpec.from_dict(spec_dict(tmp_path))})
+    p = g.save(tmp_path / "g.npz")
+    h = Graph.load(p)
+    assert h == g
+    for name in g.subgraphs:
+        a, b = g.subgraphs[name], h.subgraphs[name]
+        assert a.gamma == b.gamma and a.N == b.N and a.cost == b.cost
+        for k, v in a.arrays().items():
+            assert v.tobytes() == b.arrays()[k].tobytes() and v.dtype == b.arrays()[k].dtype
+    assert h.edges == g.edges and h.states.tobytes() == g.states.tobytes()
+    assert h.modes.tolist() == g.modes.tolist() and h.spec == g.spec
+    assert h.check().ok
+    # saving again gives the same bytes
+    p2 = h.save(tmp_path / "h.npz")
+    assert Graph.load(p2) == g
+
+
+@pytest.mark.parametrize("where", [0.1, 0.3, 0.5, 0.7, 0.9, 0.999])
+def test_flipped_byte_refused(tmp_path, where):
+    p = make_graph(two_cycle_edges()).save(tmp_path / "g.npz")
+    raw = bytearray(p.read_bytes())
+    i = int(where * (len(raw) - 1))
+    raw[i] ^= 0x01
+    p.write_bytes(bytes(raw))
+    with pytest.raises(ValueError, match="graph file|corrupted"):
+        Graph.load(p)
+
+
+def test_truncated_refused(tmp_path):
+    p = make_graph(two_cycle_edges()).save(tmp_path / "g.npz")
+    raw = p.read_bytes()
+    p.write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(ValueError, match="truncated"):
+        Graph.load(p)
+    p.write_bytes(b"")
+    with pytest.raises(ValueError):
+        Graph.load(p)
+
+
+def _rewrite(p, mutate):
+    with np.load(p) as z:
+        data = {k: z[k] for k in z.files}
+    mutate(data)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **data)
+    p.write_bytes(_seal(buf.getvalue()))
+
+
+def test_wrong_schema_and_hash_mismatch_refused(tmp_path):
+    p = make_graph(two_cycle_edges()).save(tmp_path / "g.npz")
+
+    def schema(d):
+        m = json.loads(str(d["__meta__"][()]))
+        m["schema"] = "gbmpc.graph/999"
+        d["__meta__"] = np.array(json.dumps(m))
+
+    _rewrite(p, schema)
+    with pytest.raises(ValueError, match="schema"):
+        Graph.load(p)
+    p = make_graph(two_cycle_edges()).save(tmp_path / "g2.npz")
+
+    def tamper(d):
+        d["edges.cost_midpoint"] = d["edges.cost_midpoint"] + 1e-12
+
+    _rewrite(p, tamper)
+    with pytest.raises(ValueError, match="content hash mismatch"):
+        Graph.load(p)
+
+
+# ---------------------------------------------------------------------------------------
+# GraphSpec and gait files
+# ---------------------------------------------------------------------------------------
+TOML = """
+N = 50
+profile = "paper"
+cost = "exact"
+stand_still_h = 0.25
+[[motions]]
+name = "stand"
+gamma = 0
+stand_still = [0.0, 0.1, 0.1, 0.2, 0.2]
+[[motions]]
+name = "slow"
+gamma = 6000
+gait = "gaits/slow.json"
+[[extra_waypoints]]
+q = [0, 0, 0, 0, 0]
+mode = "R"
+"""
+
+
+def test_spec_from_toml(tmp_path):
+    p = tmp_path / "g.toml"
+    p.write_text(TOML)
+    s = GraphSpec.from_toml(p)
+    assert s.N == 50 and s.cost == "exact" and s.stand_still_h == 0.25
+    assert [m.name for m in s.motions] == ["stand", "slow"]
+    assert s.gait_path(s.motions[1]) == tmp_path / "gaits" / "slow.json"
+    assert s.extra_waypoints[0]["qd"] == [0.0] * 5
+    assert GraphSpec.from_json(s.to_json()) == s
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"N": 0}, "GraphSpec.N"),
+        ({"N": 2.5}, "GraphSpec.N"),
+        ({"profile": "fancy"}, "GraphSpec.profile"),
+        ({"cost": "cheap"}, "GraphSpec.cost"),
+        ({"stand_still_h": -1.0}, "GraphSpec.stand_still_h"),
+        ({"R": [1, 2, 3]}, "GraphSpec.R"),
+        ({"R": [1, 1, 1, 1, 1, -1]}, "GraphSpec.R"),
+        ({"motions": []}, "GraphSpec.motions"),
+        ({"bogus": 1}, "bogus"),
+        ({"motions": [{"name": "a", "gamma": -1, "gait": "x.json"}]}, r"motions\[0\].gamma"),
+        ({"motions": [{"name": "a", "gamma": 1}]}, r"motions\[0\]: give exactly one"),
+        ({"motions": [{"name": "a", "gamma": 1, "stand_still": [1, 2]}]}, "stand_still"),
+        (
+            {
+                "motions": [
+                    {"name": "a", "gamma": 1, "gait": "x"},
+                    {"name": "a", "gamma": 2, "gait": "y"},
+                ]
+            },
+            "duplicate",
+        ),
+        ({"extra_waypoints": [{"q": [0] * 5, "mode": "X"}]}, r"extra_waypoints\[0\].mode"),
+    ],
+)
+def test_bad_spec_names_field(tmp_path, change, field):
+    d = spec_dict(tmp_path)
+    d.update(change)
+    with pytest.raises(ValueError, match=field):
+        GraphSpec.from_dict(d)
+
+
+def write_gait(path, **over):
+    wp = {
+        k: {"q": [0.0, 0.1 * i, -0.1 * i, 0.2, 0.1], "qd": [0.0] * 5, "mode": m}
+        for i, (k, m) in enumerate(zip("abcdef", "LLLRRR", strict=True))
+    }
+    data = {"schema": "gbmpc.gait/1", "waypoints": wp, "T1": 0.2, "T": 0.5}
+    data.update(over)
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_load_gait_waypoints(tmp_path):
+    g = load_gait_waypoints(write_gait(tmp_path / "g.json"))
+    assert g.states.shape == (6, 10) and g.modes == ("L",) * 3 + ("R",) * 3
+    assert g.kinds[2] == "pre_impact" and g.kinds[3] == "post_impact"
+    assert g.times == pytest.approx((0.2, 0.3))
+    with pytest.raises(ValueError, match="schema"):
+        load_gait_waypoints(write_gait(tmp_path / "b.json", schema="gbmpc.gait/0"))
+    with pytest.raises(ValueError, match="T1"):
+        load_gait_waypoints(write_gait(tmp_path / "c.json", T1=0.6))
+    with pytest.raises(ValueError, match="waypoints.c"):
+        bad = json.loads(write_gait(tmp_path / "d.json").read_text())
+        del bad["waypoints"]["c"]
+        (tmp_path / "d.json").write_text(json.dumps(bad))
+        load_gait_waypoints(tmp_path / "d.json")
