@@ -377,9 +377,11 @@ def swing_height_derivatives(biped: Biped, x0, x1, h, mode, t):
     shape = q.shape[:-1]
     _, _, hh, _ = _as_edges(x0, x1, h)
     _, modes = _mode_groups(mode, hh.shape[0])
-    is_L = np.broadcast_to((modes == "L").reshape((-1,) + (1,) * (len(shape) - 1)), shape)
     if len(shape) == 0:
         is_L = np.asarray(modes[0] == "L")
+    else:
+        lead = (modes == "L").reshape((-1,) + (1,) * (len(shape) - 1))
+        is_L = np.broadcast_to(lead if hh.shape[0] == shape[0] else lead[:1], shape)
     out = _height_derivs(
         biped, q.reshape(-1, 5), qd.reshape(-1, 5), v.reshape(-1, 5), is_L.reshape(-1)
     )
@@ -569,9 +571,14 @@ def mode_invariance(
     fail(end_touch & (de >= 0), "end: touchdown not from above (g'(h) >= 0)")
     fail(~pre & (ge <= touch_tol), "end: foot on the ground at a non-pre-impact waypoint")
     c = np.minimum(0.0, np.minimum(np.where(start_touch, gs, 0.0), np.where(end_touch, ge, 0.0)))
+    # Rounding of a computed height (difference of two ankle heights ~ leg length): a height
+    # within eps_g of the threshold cannot be told from a touch, so certificates must clear
+    # c + eps_g and samples at or below it are witnesses.
+    eps_g = 16.0 * np.finfo(float).eps * biped.params.leg_length
+    ceps = c + eps_g
 
     # Interior samples at or below the threshold are witnesses.
-    low = (g[:, 1:-1] <= c[:, None]).any(axis=1)
+    low = (g[:, 1:-1] <= ceps[:, None]).any(axis=1)
     fail(low, "interior: swing ankle at or below the ground")
 
     # Brackets of interior local minima, collected over all levels: (edge, a, b).
@@ -600,16 +607,16 @@ def mode_invariance(
             break
         d = ib - ia
         L2, L3 = _curvature_bounds(biped, Phi[ie], ia, ib)
-        ce = c[ie]
+        ce = ceps[ie]
         cert = np.minimum(iga, igb) - L2 * d**2 / 8.0 > ce
         cert |= np.minimum(iga, iga + i1a * d - 0.5 * L2 * d**2) > ce
         cert |= np.minimum(igb, igb - i1b * d - 0.5 * L2 * d**2) > ce
         open_l = start_touch[ie] & (ia == 0.0)
         ql = i1a + 0.5 * i2a * d - L3 * d**2 / 6.0
-        cert |= open_l & (iga >= ce) & (i1a >= 0) & (ql > 0)
+        cert |= open_l & (iga >= c[ie]) & (i1a >= 0) & (ql > 0)
         open_r = end_touch[ie] & (ib == h[ie])
         qr = -i1b + 0.5 * i2b * d - L3 * d**2 / 6.0
-        cert |= open_r & (igb >= ce) & (i1b <= 0) & (qr > 0)
+        cert |= open_r & (igb >= c[ie]) & (i1b <= 0) & (qr > 0)
         keep = ~cert
         ie, ia, ib, iga, igb, i1a, i1b, i2a, i2b = (
             x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b, i2a, i2b)
@@ -624,7 +631,7 @@ def mode_invariance(
         ne = np.repeat(ie, split - 1)
         nt = (ia[:, None] + (ib - ia)[:, None] * frac[None, :]).ravel()
         ng, n1, n2 = evaluate(ne, nt)
-        wit = ng <= c[ne]
+        wit = ng <= ceps[ne]
         fail(np.isin(np.arange(k), ne[wit]), "interior: swing ankle at or below the ground")
         m = ie.size
         T = np.concatenate([ia[:, None], nt.reshape(m, -1), ib[:, None]], axis=1)
