@@ -348,3 +348,147 @@ def test_load_gait_waypoints(tmp_path):
         del bad["waypoints"]["c"]
         (tmp_path / "d.json").write_text(json.dumps(bad))
         load_gait_waypoints(tmp_path / "d.json")
+
+
+# ---------------------------------------------------------------------------------------
+# build_edges / build_graph on the real model
+# ---------------------------------------------------------------------------------------
+def gait_json(biped, path):
+    """A geometrically consistent (not optimised) gait: c, f on the impact surface, d, a the
+    impact images, mirror symmetry (16)."""
+    from gbmpc.model import mirror
+
+    a_ = 0.3
+    q_c = np.array([0.05, -a_, a_, 0.0, 0.05])  # left stance leg behind, right ahead
+    # make both ankles exactly level: adjust right knee by bisection
+    lo, hi = 0.0, 0.6
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        q_c[4] = mid
+        pl, pr = biped.ankle_positions(q_c)
+        lo, hi = (mid, hi) if pr[1] < pl[1] else (lo, mid)
+    qd_c = np.array([0.0, -0.4, 0.6, 0.0, 0.2])
+    qd_c[:] = qd_c
+    d_plus = biped.impact(q_c, qd_c, "LR").qd_plus
+    x_d = np.r_[q_c, d_plus]
+    x_a = mirror(x_d)
+    x_b = np.array([0.0, -0.05, 0.1, 0.0, 0.6, 0.0, -0.5, 1.5, 0.0, 0.0])
+    x_c = np.r_[q_c, qd_c]
+    xs = {"a": x_a, "b": x_b, "c": x_c, "d": x_d, "e": mirror(x_b), "f": mirror(x_c)}
+    wp = {
+        k: {"q": list(map(float, x[:5])), "qd": list(map(float, x[5:])), "mode": m}
+        for (k, x), m in zip(xs.items(), "LLLRRR", strict=True)
+    }
+    path.write_text(json.dumps({"schema": "gbmpc.gait/1", "waypoints": wp, "T1": 0.2, "T": 0.45}))
+    return path
+
+
+@pytest.fixture(scope="module")
+def biped():
+    from gbmpc.model import Biped
+
+    return Biped()
+
+
+def built_spec(tmp_path, biped, profile="paper"):
+    gait_json(biped, tmp_path / "walk.json")
+    return GraphSpec.from_dict(
+        {
+            "motions": [
+                {"name": "stand", "gamma": 0.0, "stand_still": [0.0, 0.15, -0.15, 0.0, 0.3]},
+                {"name": "walk", "gamma": 6000.0, "gait": "walk.json"},
+            ],
+            "N": 8,
+            "profile": profile,
+            "extra_waypoints": [
+                {"q": [0.0, 0.1, -0.1, 0.1, 0.4], "qd": [0.0, 0.2, -0.2, 0.0, 0.0], "mode": "L"},
+                {"q": [0.0, -0.1, 0.1, 0.4, 0.1], "qd": [0.0, -0.2, 0.2, 0.0, 0.0], "mode": "R"},
+            ],
+        },
+        base_dir=tmp_path,
+    )
+
+
+def test_build_graph_structure(tmp_path, biped):
+    from gbmpc.graph import build_graph
+    from gbmpc.transition import midpoint_cost, mode_invariance
+
+    spec = built_spec(tmp_path, biped)
+    g = build_graph(spec, biped)
+    assert g.n_nodes == 1 + 6 + 2
+    assert g.names[1] == "walk.a" and g.kinds[3] == "pre_impact" and g.kinds[4] == "post_impact"
+    E = g.edges
+    imp = np.flatnonzero(E.is_impact)
+    assert sorted(zip(E.src[imp].tolist(), E.dst[imp].tolist(), strict=True)) == [(3, 4), (6, 1)]
+    assert np.all(E.h[imp] == 0) and np.all(E.cost_midpoint[imp] == 0)
+    forced = (E.src == 0) & (E.dst == 0) & (E.h == spec.stand_still_h)
+    assert forced.sum() == 1  # the forced stand-still loop, not duplicated by a candidate
+    # every evaluated edge is mode-invariant and its cost is midpoint_cost's
+    ev = np.flatnonzero(~E.is_impact & ~forced)
+    X, modes = g.states, g.modes
+    mi = mode_invariance(
+        biped,
+        X[E.src[ev]],
+        X[E.dst[ev]],
+        E.h[ev],
+        modes[E.src[ev]],
+        g.kinds[E.dst[ev]] == "pre_impact",
+    )
+    assert mi.ok.all()
+    c = midpoint_cost(biped, X[E.src[ev]], X[E.dst[ev]], E.h[ev], modes[E.src[ev]])
+    assert np.array_equal(c, E.cost_midpoint[ev])
+    assert np.all(np.isfinite(E.min_normal[ev]))
+    assert set(g.subgraphs) == {"stand", "walk"}
+    rep = g.check()
+    assert set(rep.motions) == {"stand", "walk"} and len(rep.switches) == 2
+    p = g.save(tmp_path / "built.npz")
+    assert Graph.load(p) == g
+
+
+def test_build_graph_physical_profile(tmp_path, biped):
+    from gbmpc.graph import build_graph
+
+    paper = build_graph(built_spec(tmp_path, biped), biped)
+    phys = build_graph(built_spec(tmp_path, biped, "physical"), biped)
+    assert len(phys.edges) <= len(paper.edges)
+    E = phys.edges
+    p = biped.params
+    forced = E.is_impact | ((E.src == 0) & (E.dst == 0) & (E.h == 0.2))
+    assert np.all(E.contact_ok(1.0, p.foot_heel, p.foot_toe) | forced)
+
+
+def random_states(biped, n, seed=0):
+    rng = np.random.default_rng(seed)
+    q = rng.normal(scale=0.2, size=(n, 5))
+    q[:, 3:] = np.abs(q[:, 3:])
+    X = np.hstack([q, rng.normal(scale=0.5, size=(n, 5))])
+    modes = [biped.mode_of(x) or "L" for x in q]
+    return X, modes, ["regular"] * n
+
+
+def test_build_edges_process_pool_bit_identical(biped):
+    from gbmpc.graph import build_edges
+
+    X, modes, kinds = random_states(biped, 14)
+    kw = dict(chunk_size=64, costs=("midpoint", "exact"))
+    serial = build_edges(biped, X, modes, kinds, [0.2, 0.35], **kw)
+    assert len(serial) > 0
+    pooled = build_edges(biped, X, modes, kinds, [0.2, 0.35], workers=2, **kw)
+    assert pooled == serial
+
+
+@pytest.mark.slow
+def test_build_edges_dask_bit_identical(biped):
+    distributed = pytest.importorskip("distributed")
+    from gbmpc.graph import build_edges
+
+    X, modes, kinds = random_states(biped, 12, seed=1)
+    serial = build_edges(biped, X, modes, kinds, [0.25], chunk_size=32)
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        remote = build_edges(biped, X, modes, kinds, [0.25], chunk_size=32, cluster=client)
+    assert remote == serial

@@ -12,6 +12,7 @@ Public names:
   cost modules (serial, process pool or dask).
 """
 
+from gbmpc.graph.build import build_edges, build_graph, candidate_edges
 from gbmpc.graph.checks import CheckReport, GraphCheckError, MotionReport, SwitchReport, check_graph
 from gbmpc.graph.dp import PathResult, SortedEdges, Subgraph, solve_dp
 from gbmpc.graph.edges import KINDS, EdgeSet, check_impact_structure
@@ -45,4 +46,7 @@ __all__ = [
     "SwitchReport",
     "GraphCheckError",
     "check_graph",
+    "build_edges",
+    "build_graph",
+    "candidate_edges",
 ]

@@ -73,10 +73,12 @@ class GaitWaypoints:
     T: float
     names: tuple[str, ...] = _GAIT_KEYS
     kinds: tuple[str, ...] = _GAIT_KINDS
+    kind: str = "walk"
 
     @property
-    def times(self) -> tuple[float, float]:
-        return (self.T1, self.T - self.T1)
+    def times(self) -> tuple[float, ...]:
+        """Transition times: (T1, T − T1) for a walk, (T,) (the self-loop) for a stand."""
+        return (self.T,) if self.kind == "stand" else (self.T1, self.T - self.T1)
 
     @property
     def cycle_edges(self) -> list[tuple[int, int, float | None]]:
@@ -100,6 +102,8 @@ def load_gait_waypoints(path) -> GaitWaypoints:
 
     Expected keys: ``schema``, ``waypoints`` = {a..f: {"q": [5], "qd": [5], "mode": "L"|"R"}},
     ``T1``, ``T`` with 0 < T1 < T.  a, b, c must share one mode and d, e, f the other.
+    A document with ``"kind": "stand"`` (as written by ``gbmpc.gait.Gait.to_json`` for a
+    stand-still motion) needs only waypoint ``a`` and ``T`` (the self-loop time).
 
     Raises
     ------
@@ -117,8 +121,9 @@ def load_gait_waypoints(path) -> GaitWaypoints:
     wps = data.get("waypoints")
     if not isinstance(wps, dict):
         raise ValueError(f"gait file {path}: 'waypoints' must be an object with keys a..f")
+    stand = data.get("kind", "walk") == "stand"
     states, modes = [], []
-    for key in _GAIT_KEYS:
+    for key in ("a",) if stand else _GAIT_KEYS:
         wp = wps.get(key)
         if not isinstance(wp, dict):
             raise ValueError(f"gait file {path}: waypoints.{key} is missing")
@@ -129,6 +134,13 @@ def load_gait_waypoints(path) -> GaitWaypoints:
             raise ValueError(f"gait file {path}: waypoints.{key}.mode must be 'L' or 'R'")
         states.append(np.concatenate([q, qd]))
         modes.append(mode)
+    if stand:
+        T = data.get("T")
+        if isinstance(T, bool) or not isinstance(T, int | float) or not 0 < T < math.inf:
+            raise ValueError(f"gait file {path}: T must be a finite number > 0, got {T!r}")
+        return GaitWaypoints(
+            np.asarray(states), tuple(modes), float(T), float(T), ("a",), ("regular",), "stand"
+        )
     if len(set(modes[:3])) != 1 or len(set(modes[3:])) != 1 or modes[0] == modes[3]:
         raise ValueError(
             f"gait file {path}: waypoints a,b,c must share one mode and d,e,f the other, "
