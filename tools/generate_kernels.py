@@ -206,68 +206,48 @@ def _kernel(d, *, name, args, doc, outputs, with_rates, matrix):
         g = {v: sp.factor(c) for v, c in groups.items() if sp.expand(c) != 0}
         parts.append((idx, g))
 
-    # 3. atoms in terms of the base angles (angle-addition formulas); aliases for ±s_i, ±c_i
+    # 3. the table Z of per-state values: 1, sin a_i, cos a_i, then the atoms that are not
+    #    ±(one base function), each by the addition formula as sig1 (P1 + sig12 P2)
+    ztab = [sp.Integer(1)] + list(sb) + list(cb)
+    zrow: dict = {}  # atom symbol -> (sign, row of Z)
+    products = []  # (row, (i1, j1), (i2, j2), sig12, comment)
     used = sorted(
         {s for _, g in parts for v in g for s in v.free_symbols if s in atom_syms},
         key=atom_syms.index,
     )
-    alias = {}
-    atom_defs = []
     for s in used:
-        j = atom_syms.index(s) % len(keys)
+        key = keys[atom_syms.index(s) % len(keys)]
         f = sp.cos if s in Csym else sp.sin
-        y = sp.expand(sp.expand_trig(f(sp.expand(keys[j].xreplace(q_of_phi))))).xreplace(base)
+        y = sp.expand(sp.expand_trig(f(sp.expand(key.xreplace(q_of_phi))))).xreplace(base)
         if y.is_Symbol or (-y).is_Symbol:
-            alias[s] = y
-        else:
-            atom_defs.append((s, y))
-    need_base = sorted(
-        {b for _, y in atom_defs for b in y.free_symbols}
-        | {b for y in alias.values() for b in y.free_symbols},
-        key=lambda b: (str(b)[0] == "c", int(str(b)[1:])),
-    )
-    need_base = [b for b in list(sb) + list(cb) if b in need_base]
+            zrow[s] = (1, ztab.index(y)) if y.is_Symbol else (-1, ztab.index(-y))
+            continue
+        terms = sorted(sp.Add.make_args(y), key=sp.default_sort_key)
+        assert len(terms) == 2, y
+        fac = []
+        for t in terms:
+            c, rest = t.as_coeff_Mul()
+            a, b = sorted(rest.as_ordered_factors(), key=ztab.index)
+            assert abs(c) == 1 and a * b == rest, t
+            fac.append((int(c), ztab.index(a), ztab.index(b)))
+        row = len(ztab) + len(products)
+        products.append((row, fac[0][1:], fac[1][1:], fac[0][0] * fac[1][0], f"{f}({_pr(key)})"))
+        zrow[s] = (fac[0][0], row)
 
-    # 4. monomials of the rates and shared products (atom x rate monomial)
+    # 4. basis functions: Z row x R row, R = (1, r_0^2, ..., r_4^2)
     def split(v):
         return v.as_independent(*r, as_Add=False) if with_rates else (v, sp.Integer(1))
 
-    monos = sorted(
-        {split(v)[1] for _, g in parts for v in g} - {sp.Integer(1)}, key=sp.default_sort_key
-    )
-    mono_name = {}
-    for m in monos:
-        factors = []
-        for b, e in sorted(m.as_powers_dict().items(), key=lambda t: str(t[0])):
-            factors += [str(b)] * int(e)
-        mono_name[m] = "rr_" + "_".join(f[1:] for f in factors)
-    count: dict = {}
-    for _, g in parts:
-        for v in g:
-            count[v] = count.get(v, 0) + 1
-    shared = sorted(
-        (v for v, n in count.items() if n > 1 and split(v)[1] != 1 and split(v)[0] != 1),
-        key=sp.default_sort_key,
-    )
-    shared_name = {v: f"b{i}" for i, v in enumerate(shared)}
+    rtab = [sp.Integer(1)] + [x**2 for x in r]
 
-    def atom_code(a) -> tuple[bool, str]:
-        """(negated, code) of an atom symbol."""
-        y = alias.get(a, a)
-        if (-y).is_Symbol:
-            return True, str(-y)
-        return False, str(y)
-
-    def var_code(v) -> tuple[bool, str | None]:
-        if v == 1:
-            return False, None
-        if v in shared_name:
-            return False, shared_name[v]
+    def basis_of(v) -> tuple[int, int, int]:
+        """(sign, Z row, R row) of a variable monomial."""
         atom, mono = split(v)
-        neg, code = atom_code(atom) if atom != 1 else (False, None)
-        if mono != 1:
-            code = mono_name[mono] if code is None else f"{code} * {mono_name[mono]}"
-        return neg, code
+        sign, zr = (1, 0) if atom == 1 else zrow[atom]
+        return sign, zr, rtab.index(mono)
+
+    basis = sorted({basis_of(v)[1:] for _, g in parts for v in g})
+    K = [["0.0"] * len(basis) for _ in parts]
 
     # 5. parameter coefficients, sign-normalised, through one cse
     coefs: list = []
@@ -278,85 +258,86 @@ def _kernel(d, *, name, args, doc, outputs, with_rates, matrix):
                 coefs.append(c)
     repl, reduced = sp.cse(coefs, symbols=sp.numbered_symbols("x"), order="canonical")
     kname = {c: f"k{i}" for i, c in enumerate(coefs)}
+    for row_i, (_, g) in enumerate(parts):
+        for v, c in g.items():
+            sign, zr, rr = basis_of(v)
+            if c.could_extract_minus_sign():
+                sign, c = -sign, -c
+            col = basis.index((zr, rr))
+            assert K[row_i][col] == "0.0"
+            K[row_i][col] = ("-" if sign < 0 else "") + ("1.0" if c == 1 else kname[c])
 
     # 6. text
+    pre = name.upper().replace("MASS_MATRIX", "M").replace("BIAS", "H")
+    nz = len(ztab) + len(products)
+    G: list[str] = []  # module-level tables
+    g_ = G.append
+    zdesc = ["1"] + [f"sin(a{i})" for i in range(5)] + [f"cos(a{i})" for i in range(5)]
+    zdesc += [c for *_, c in products]
+    g_(f"# {name}: rows of the table Z (a = _A @ q, the absolute angles):")
+    for i in range(0, nz, 6):
+        g_("#   " + ", ".join(f"{k}: {zdesc[k]}" for k in range(i, min(nz, i + 6))))
+    if products:
+        g_(f"_{pre}_P1 = ({_ints(p[1][0] for p in products)}, {_ints(p[1][1] for p in products)})")
+        g_(f"_{pre}_P2 = ({_ints(p[2][0] for p in products)}, {_ints(p[2][1] for p in products)})")
+        g_(f"_{pre}_SIG = np.array({[[float(p[3])] for p in products]})")
+    g_(f"_{pre}_Z = {_ints(b[0] for b in basis)}  # Z row of each basis function")
+    if with_rates:
+        g_(f"_{pre}_R = {_ints(b[1] for b in basis)}  # R row of each basis function")
+    if matrix:
+        upper = [idx for idx, _ in parts]
+        sym = [upper.index((min(i, j), max(i, j))) for i in range(5) for j in range(5)]
+        g_(f"_{pre}_SYM = {_ints(sym)}  # (i, j) -> index of the upper-triangle entry")
+
     L: list[str] = []
     w = L.append
     w(f"def {name}({', '.join(args)}):")
     w(f'    """{doc}"""')
     w(f"    ({', '.join(PARAM_NAMES)},) = p")
-    for s, e in repl:
-        w(f"    {s} = {_pr(e)}")
+    for s_, e in repl:
+        w(f"    {s_} = {_pr(e)}")
     for c, e in zip(coefs, reduced, strict=True):
         w(f"    {kname[c]} = {_pr(e)}")
+    what = "upper-triangle entries (row-major)" if matrix else "entries of h"
+    w(f"    # coefficients: {what} x basis functions")
+    w("    K = np.array([")
+    for row in K:
+        w(f"        [{', '.join(row)}],")
+    w("    ])")
     w("    q = np.asarray(q, dtype=float)")
     w("    lead = q.shape[:-1]")
-    w("    q0, q1, q2, q3, q4 = np.ascontiguousarray(q.reshape(-1, 5).T)")
-    w("    n = q0.shape[0]")
-    w("    # absolute angles " + ", ".join(f"a{i} = {nm}" for i, nm in enumerate(_ABS_NAMES)))
-    for i, text in enumerate(_rows(A, [f"q{j}" for j in range(5)])):
-        if any(b in need_base for b in (sb[i], cb[i])):
-            w(f"    a{i} = {text}")
-    for b in need_base:
-        fn = "sin" if str(b)[0] == "s" else "cos"
-        w(f"    {b} = np.{fn}(a{str(b)[1:]})")
-    for s, y in atom_defs:
-        fn = "cos" if s in Csym else "sin"
-        w(f"    {s} = {_pr(y)}  # {fn}({_pr(keys[atom_syms.index(s) % len(keys)])})")
+    w("    q = q.reshape(-1, 5)")
     if with_rates:
-        w("    qd = np.asarray(qd, dtype=float)")
-        w("    v0, v1, v2, v3, v4 = np.ascontiguousarray(qd.reshape(-1, 5).T)")
-        w("    # absolute rates r = d/dt (a0, ..., a4)")
-        need_r = sorted({b for m in monos for b in m.free_symbols}, key=str)
-        for i, text in enumerate(_rows(A, [f"v{j}" for j in range(5)])):
-            if r[i] in need_r:
-                w(f"    r{i} = {text}")
-        for m in monos:
-            w(f"    {mono_name[m]} = {_pr(m).replace('**2', ' ** 2')}")
-    for v in shared:
-        atom, mono = split(v)
-        neg, code = atom_code(atom)
-        w(f"    {shared_name[v]} = {'-' if neg else ''}{code} * {mono_name[mono]}")
-
-    def row(g) -> str:
-        terms = []
-        for v in sorted(g, key=lambda v: (v != 1, sp.default_sort_key(v))):
-            c = g[v]
-            neg = c.could_extract_minus_sign()
-            cc = -c if neg else c
-            vneg, vcode = var_code(v)
-            neg ^= vneg
-            kc = None if cc == 1 else kname[cc]
-            if kc is None and vcode is None:
-                t = "1.0"
-            elif kc is None:
-                t = vcode
-            elif vcode is None:
-                t = kc
-            else:
-                t = f"{kc} * {vcode}"
-            terms.append((neg, t))
-        text = ""
-        for neg, t in terms:
-            if not text:
-                text = ("-" if neg else "") + t
-            else:
-                text += (" - " if neg else " + ") + t
-        return text or "0.0"
-
+        w("    qd = np.asarray(qd, dtype=float).reshape(-1, 5)")
+    w(f"    out = np.empty((q.shape[0], {25 if matrix else 5}))")
+    w("    for i in range(0, q.shape[0], CHUNK):")
+    w("        qc = q[i:i + CHUNK]")
+    w(f"        Z = np.empty(({nz}, qc.shape[0]))")
+    w("        Z[0] = 1.0")
+    w("        a = _A @ qc.T")
+    w("        np.sin(a, out=Z[1:6])")
+    w("        np.cos(a, out=Z[6:11])")
+    if products:
+        w(f"        P1, P2 = _{pre}_P1, _{pre}_P2")
+        w(f"        Z[11:] = Z[P1[0]] * Z[P1[1]] + _{pre}_SIG * (Z[P2[0]] * Z[P2[1]])")
+    if with_rates:
+        w("        R = np.empty((6, qc.shape[0]))")
+        w("        R[0] = 1.0")
+        w("        np.square(_A @ qd[i:i + CHUNK].T, out=R[1:])  # squared absolute rates")
+        w(f"        B = Z[_{pre}_Z] * R[_{pre}_R]")
+    else:
+        w(f"        B = Z[_{pre}_Z]")
     if matrix:
-        w("    out = np.empty((n, 5, 5))")
-        for (i, j), g in parts:
-            w(f"    out[:, {i}, {j}] = {row(g)}")
-            if i != j:
-                w(f"    out[:, {j}, {i}] = out[:, {i}, {j}]")
+        w(f"        np.take(B.T @ K.T, _{pre}_SYM, axis=1, out=out[i:i + CHUNK])")
         w("    return out.reshape(lead + (5, 5))")
     else:
-        w("    out = np.empty((n, 5))")
-        for i, g in parts:
-            w(f"    out[:, {i}] = {row(g)}")
+        w("        out[i:i + CHUNK] = B.T @ K.T")
         w("    return out.reshape(lead + (5,))")
-    return L
+    return G, L
+
+
+def _ints(xs) -> str:
+    return f"np.array([{', '.join(str(int(x)) for x in xs)}])"
 
 
 HEADER = f'''"""Closed-form mode-L mass matrix and bias of the planar 5-link biped.
@@ -381,7 +362,7 @@ hip, thigh: from the hip, shank: from the knee), rotational inertias about each 
 # fmt: off
 import numpy as np
 
-__all__ = ["PARAM_NAMES", "mass_matrix_L", "bias_L"]
+__all__ = ["CHUNK", "PARAM_NAMES", "mass_matrix_L", "bias_L"]
 
 #: Order of the parameter vector ``p``.
 PARAM_NAMES = ({", ".join(repr(n).replace(chr(39), chr(34)) for n in PARAM_NAMES)})
@@ -409,7 +390,32 @@ def render() -> str:
         with_rates=True,
         matrix=False,
     )
-    return HEADER + "\n\n" + "\n".join(mass) + "\n\n\n" + "\n".join(bias) + "\n"
+    A = d["A"]
+    a_rows = ", ".join(
+        "[" + ", ".join(f"{float(A[i, j])}" for j in range(5)) + "]" for i in range(5)
+    )
+    tables = [
+        "#: States per block: small enough for the cache and for a single-threaded BLAS call.",
+        "CHUNK = 2048",
+        "",
+        "# absolute angles a = _A @ q: "
+        + ", ".join(f"a{i} = {n}" for i, n in enumerate(_ABS_NAMES)),
+        f"_A = np.array([{a_rows}])",
+        "",
+        *mass[0],
+        "",
+        *bias[0],
+    ]
+    return (
+        HEADER
+        + "\n"
+        + "\n".join(tables)
+        + "\n\n\n"
+        + "\n".join(mass[1])
+        + "\n\n\n"
+        + "\n".join(bias[1])
+        + "\n"
+    )
 
 
 def main(argv=None) -> int:

@@ -20,10 +20,38 @@ hip, thigh: from the hip, shank: from the knee), rotational inertias about each 
 # fmt: off
 import numpy as np
 
-__all__ = ["PARAM_NAMES", "mass_matrix_L", "bias_L"]
+__all__ = ["CHUNK", "PARAM_NAMES", "mass_matrix_L", "bias_L"]
 
 #: Order of the parameter vector ``p``.
 PARAM_NAMES = ("m_body", "m_thigh", "m_shank", "l_body", "l_thigh", "l_shank", "c_body", "c_thigh", "c_shank", "I_body", "I_thigh", "I_shank", "g")
+
+#: States per block: small enough for the cache and for a single-threaded BLAS call.
+CHUNK = 2048
+
+# absolute angles a = _A @ q: a0 = theta_body, a1 = phi_thigh_l, a2 = phi_shank_l, a3 = phi_thigh_r, a4 = phi_shank_r
+_A = np.array([[1.0, 0.0, 0.0, 0.0, 0.0], [-1.0, 1.0, 0.0, 0.0, 0.0], [-1.0, 1.0, 0.0, -1.0, 0.0], [-1.0, 0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 1.0, 0.0, -1.0]])
+
+# mass_matrix_L: rows of the table Z (a = _A @ q, the absolute angles):
+#   0: 1, 1: sin(a0), 2: sin(a1), 3: sin(a2), 4: sin(a3), 5: sin(a4)
+#   6: cos(a0), 7: cos(a1), 8: cos(a2), 9: cos(a3), 10: cos(a4), 11: cos(q1)
+#   12: cos(q3), 13: cos(q4), 14: cos(q1 - q2), 15: cos(q1 - q3), 16: cos(-q1 + q2 + q3), 17: cos(q1 - q2 + q4)
+#   18: cos(q1 - q2 - q3 + q4)
+_M_L_P1 = (np.array([6, 7, 9, 7, 6, 8, 7, 8]), np.array([7, 8, 10, 9, 8, 9, 10, 10]))
+_M_L_P2 = (np.array([1, 2, 4, 2, 1, 3, 2, 3]), np.array([2, 3, 5, 4, 3, 4, 5, 5]))
+_M_L_SIG = np.array([[-1.0], [1.0], [1.0], [1.0], [-1.0], [1.0], [1.0], [1.0]])
+_M_L_Z = np.array([0, 11, 12, 13, 14, 15, 16, 17, 18])  # Z row of each basis function
+_M_L_SYM = np.array([0, 1, 2, 3, 4, 1, 5, 6, 7, 8, 2, 6, 9, 10, 11, 3, 7, 10, 12, 13, 4, 8, 11, 13, 14])  # (i, j) -> index of the upper-triangle entry
+
+# bias_L: rows of the table Z (a = _A @ q, the absolute angles):
+#   0: 1, 1: sin(a0), 2: sin(a1), 3: sin(a2), 4: sin(a3), 5: sin(a4)
+#   6: cos(a0), 7: cos(a1), 8: cos(a2), 9: cos(a3), 10: cos(a4), 11: sin(q1)
+#   12: sin(q3), 13: sin(q4), 14: sin(q1 - q2), 15: sin(q1 - q3), 16: sin(-q1 + q2 + q3), 17: sin(q1 - q2 + q4)
+#   18: sin(q1 - q2 - q3 + q4)
+_H_L_P1 = (np.array([2, 3, 5, 4, 3, 4, 5, 5]), np.array([6, 7, 9, 7, 6, 8, 7, 8]))
+_H_L_P2 = (np.array([1, 2, 4, 2, 1, 3, 2, 3]), np.array([7, 8, 10, 9, 8, 9, 10, 10]))
+_H_L_SIG = np.array([[1.0], [-1.0], [-1.0], [-1.0], [1.0], [-1.0], [-1.0], [-1.0]])
+_H_L_Z = np.array([1, 2, 3, 4, 5, 11, 11, 12, 12, 13, 13, 14, 14, 15, 15, 16, 16, 17, 17, 18, 18])  # Z row of each basis function
+_H_L_R = np.array([0, 0, 0, 0, 0, 1, 2, 2, 3, 4, 5, 2, 4, 1, 3, 3, 4, 2, 5, 3, 5])  # R row of each basis function
 
 
 def mass_matrix_L(q, p):
@@ -72,60 +100,39 @@ def mass_matrix_L(q, p):
     k16 = x11 + x22
     k17 = x17
     k18 = x22
+    # coefficients: upper-triangle entries (row-major) x basis functions
+    K = np.array([
+        [k0, k6, -k4, k5, -k1, k7, -k2, -k5, -k3],
+        [-k8, -k13, k4, 0.0, k9, -k14, k10, k12, k11],
+        [-k15, 0.0, 0.0, -k5, k9, 0.0, k10, k12, k11],
+        [k16, 0.0, -k17, 0.0, 0.0, k14, -k10, 0.0, -k11],
+        [k18, 0.0, 0.0, k12, 0.0, 0.0, 0.0, -k12, -k11],
+        [k8, 0.0, -k4, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, -k9, 0.0, -k10, -k12, -k11],
+        [-k16, 0.0, k17, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, k12, k11],
+        [k15, 0.0, 0.0, k5, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, k10, 0.0, k11],
+        [-k18, 0.0, 0.0, -k12, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [k16, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -k11],
+        [k18, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    ])
     q = np.asarray(q, dtype=float)
     lead = q.shape[:-1]
-    q0, q1, q2, q3, q4 = np.ascontiguousarray(q.reshape(-1, 5).T)
-    n = q0.shape[0]
-    # absolute angles a0 = theta_body, a1 = phi_thigh_l, a2 = phi_shank_l, a3 = phi_thigh_r, a4 = phi_shank_r
-    a0 = q0
-    a1 = -q0 + q1
-    a2 = -q0 + q1 - q3
-    a3 = -q0 + q2
-    a4 = -q0 + q2 - q4
-    s0 = np.sin(a0)
-    s1 = np.sin(a1)
-    s2 = np.sin(a2)
-    s3 = np.sin(a3)
-    s4 = np.sin(a4)
-    c0 = np.cos(a0)
-    c1 = np.cos(a1)
-    c2 = np.cos(a2)
-    c3 = np.cos(a3)
-    c4 = np.cos(a4)
-    C0 = c0*c1 - s0*s1  # cos(q1)
-    C1 = c1*c2 + s1*s2  # cos(q3)
-    C2 = c3*c4 + s3*s4  # cos(q4)
-    C3 = c1*c3 + s1*s3  # cos(q1 - q2)
-    C4 = c0*c2 - s0*s2  # cos(q1 - q3)
-    C5 = c2*c3 + s2*s3  # cos(-q1 + q2 + q3)
-    C6 = c1*c4 + s1*s4  # cos(q1 - q2 + q4)
-    C7 = c2*c4 + s2*s4  # cos(q1 - q2 - q3 + q4)
-    out = np.empty((n, 5, 5))
-    out[:, 0, 0] = k0 + k6 * C0 - k4 * C1 + k5 * C2 - k1 * C3 + k7 * C4 - k2 * C5 - k5 * C6 - k3 * C7
-    out[:, 0, 1] = -k8 - k13 * C0 + k4 * C1 + k9 * C3 - k14 * C4 + k10 * C5 + k12 * C6 + k11 * C7
-    out[:, 1, 0] = out[:, 0, 1]
-    out[:, 0, 2] = -k15 - k5 * C2 + k9 * C3 + k10 * C5 + k12 * C6 + k11 * C7
-    out[:, 2, 0] = out[:, 0, 2]
-    out[:, 0, 3] = k16 - k17 * C1 + k14 * C4 - k10 * C5 - k11 * C7
-    out[:, 3, 0] = out[:, 0, 3]
-    out[:, 0, 4] = k18 + k12 * C2 - k12 * C6 - k11 * C7
-    out[:, 4, 0] = out[:, 0, 4]
-    out[:, 1, 1] = k8 - k4 * C1
-    out[:, 1, 2] = -k9 * C3 - k10 * C5 - k12 * C6 - k11 * C7
-    out[:, 2, 1] = out[:, 1, 2]
-    out[:, 1, 3] = -k16 + k17 * C1
-    out[:, 3, 1] = out[:, 1, 3]
-    out[:, 1, 4] = k12 * C6 + k11 * C7
-    out[:, 4, 1] = out[:, 1, 4]
-    out[:, 2, 2] = k15 + k5 * C2
-    out[:, 2, 3] = k10 * C5 + k11 * C7
-    out[:, 3, 2] = out[:, 2, 3]
-    out[:, 2, 4] = -k18 - k12 * C2
-    out[:, 4, 2] = out[:, 2, 4]
-    out[:, 3, 3] = k16
-    out[:, 3, 4] = -k11 * C7
-    out[:, 4, 3] = out[:, 3, 4]
-    out[:, 4, 4] = k18
+    q = q.reshape(-1, 5)
+    out = np.empty((q.shape[0], 25))
+    for i in range(0, q.shape[0], CHUNK):
+        qc = q[i:i + CHUNK]
+        Z = np.empty((19, qc.shape[0]))
+        Z[0] = 1.0
+        a = _A @ qc.T
+        np.sin(a, out=Z[1:6])
+        np.cos(a, out=Z[6:11])
+        P1, P2 = _M_L_P1, _M_L_P2
+        Z[11:] = Z[P1[0]] * Z[P1[1]] + _M_L_SIG * (Z[P2[0]] * Z[P2[1]])
+        B = Z[_M_L_Z]
+        np.take(B.T @ K.T, _M_L_SYM, axis=1, out=out[i:i + CHUNK])
     return out.reshape(lead + (5, 5))
 
 
@@ -152,65 +159,31 @@ def bias_L(q, qd, p):
     k9 = l_thigh*x7
     k10 = x5*x6
     k11 = l_shank*x7
+    # coefficients: entries of h x basis functions
+    K = np.array([
+        [-k8, -k2, -k3, -k0, -k7, -k9, k9, k6, -k6, -k10, k10, k1, -k1, -k11, k11, k4, -k4, k10, -k10, k5, -k5],
+        [0.0, k2, k3, 0.0, 0.0, k9, 0.0, -k6, k6, 0.0, 0.0, 0.0, k1, k11, 0.0, 0.0, k4, 0.0, k10, 0.0, k5],
+        [0.0, 0.0, 0.0, k0, k7, 0.0, 0.0, 0.0, 0.0, k10, -k10, -k1, 0.0, 0.0, 0.0, -k4, 0.0, -k10, 0.0, -k5, 0.0],
+        [0.0, 0.0, -k3, 0.0, 0.0, 0.0, 0.0, k6, 0.0, 0.0, 0.0, 0.0, 0.0, -k11, 0.0, 0.0, -k4, 0.0, 0.0, 0.0, -k5],
+        [0.0, 0.0, 0.0, 0.0, -k7, 0.0, 0.0, 0.0, 0.0, -k10, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, k10, 0.0, k5, 0.0],
+    ])
     q = np.asarray(q, dtype=float)
     lead = q.shape[:-1]
-    q0, q1, q2, q3, q4 = np.ascontiguousarray(q.reshape(-1, 5).T)
-    n = q0.shape[0]
-    # absolute angles a0 = theta_body, a1 = phi_thigh_l, a2 = phi_shank_l, a3 = phi_thigh_r, a4 = phi_shank_r
-    a0 = q0
-    a1 = -q0 + q1
-    a2 = -q0 + q1 - q3
-    a3 = -q0 + q2
-    a4 = -q0 + q2 - q4
-    s0 = np.sin(a0)
-    s1 = np.sin(a1)
-    s2 = np.sin(a2)
-    s3 = np.sin(a3)
-    s4 = np.sin(a4)
-    c0 = np.cos(a0)
-    c1 = np.cos(a1)
-    c2 = np.cos(a2)
-    c3 = np.cos(a3)
-    c4 = np.cos(a4)
-    S1 = c0*s1 + c1*s0  # sin(q1)
-    S2 = -c1*s2 + c2*s1  # sin(q3)
-    S3 = -c3*s4 + c4*s3  # sin(q4)
-    S6 = -c1*s3 + c3*s1  # sin(q1 - q2)
-    S7 = c0*s2 + c2*s0  # sin(q1 - q3)
-    S10 = c2*s3 - c3*s2  # sin(-q1 + q2 + q3)
-    S11 = -c1*s4 + c4*s1  # sin(q1 - q2 + q4)
-    S12 = -c2*s4 + c4*s2  # sin(q1 - q2 - q3 + q4)
-    qd = np.asarray(qd, dtype=float)
-    v0, v1, v2, v3, v4 = np.ascontiguousarray(qd.reshape(-1, 5).T)
-    # absolute rates r = d/dt (a0, ..., a4)
-    r0 = v0
-    r1 = -v0 + v1
-    r2 = -v0 + v1 - v3
-    r3 = -v0 + v2
-    r4 = -v0 + v2 - v4
-    rr_0_0 = r0 ** 2
-    rr_1_1 = r1 ** 2
-    rr_2_2 = r2 ** 2
-    rr_3_3 = r3 ** 2
-    rr_4_4 = r4 ** 2
-    b0 = S1 * rr_0_0
-    b1 = S10 * rr_2_2
-    b2 = S10 * rr_3_3
-    b3 = S11 * rr_1_1
-    b4 = S11 * rr_4_4
-    b5 = S12 * rr_2_2
-    b6 = S12 * rr_4_4
-    b7 = S2 * rr_1_1
-    b8 = S2 * rr_2_2
-    b9 = S3 * rr_3_3
-    b10 = S3 * rr_4_4
-    b11 = S6 * rr_1_1
-    b12 = S6 * rr_3_3
-    b13 = S7 * rr_0_0
-    out = np.empty((n, 5))
-    out[:, 0] = -k8 * s0 - k2 * s1 - k0 * s3 - k3 * s2 - k7 * s4 - k9 * b0 + k9 * S1 * rr_1_1 + k4 * b1 - k4 * b2 - k10 * b3 + k10 * b4 - k5 * b5 + k5 * b6 - k6 * b7 + k6 * b8 + k10 * b9 - k10 * b10 - k1 * b11 + k1 * b12 - k11 * b13 + k11 * S7 * rr_2_2
-    out[:, 1] = k2 * s1 + k3 * s2 + k9 * b0 + k4 * b2 - k10 * b4 - k5 * b6 + k6 * b7 - k6 * b8 - k1 * b12 + k11 * b13
-    out[:, 2] = k0 * s3 + k7 * s4 - k4 * b1 + k10 * b3 + k5 * b5 - k10 * b9 + k10 * b10 + k1 * b11
-    out[:, 3] = -k3 * s2 - k4 * b2 + k5 * b6 - k6 * b7 - k11 * b13
-    out[:, 4] = -k7 * s4 - k10 * b3 - k5 * b5 + k10 * b9
+    q = q.reshape(-1, 5)
+    qd = np.asarray(qd, dtype=float).reshape(-1, 5)
+    out = np.empty((q.shape[0], 5))
+    for i in range(0, q.shape[0], CHUNK):
+        qc = q[i:i + CHUNK]
+        Z = np.empty((19, qc.shape[0]))
+        Z[0] = 1.0
+        a = _A @ qc.T
+        np.sin(a, out=Z[1:6])
+        np.cos(a, out=Z[6:11])
+        P1, P2 = _H_L_P1, _H_L_P2
+        Z[11:] = Z[P1[0]] * Z[P1[1]] + _H_L_SIG * (Z[P2[0]] * Z[P2[1]])
+        R = np.empty((6, qc.shape[0]))
+        R[0] = 1.0
+        np.square(_A @ qd[i:i + CHUNK].T, out=R[1:])  # squared absolute rates
+        B = Z[_H_L_Z] * R[_H_L_R]
+        out[i:i + CHUNK] = B.T @ K.T
     return out.reshape(lead + (5,))
