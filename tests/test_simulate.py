@@ -384,3 +384,22 @@ def test_real_time_factor_zoh_1khz():
     assert tr.status == "completed"
     print(f"real-time factor at 1 kHz ZOH: {2.0 / wall:.2f} (wall {wall:.2f} s for 2 s)")
     assert wall < 20.0
+
+
+def test_internal_fast_paths_match_the_public_model():
+    from gbmpc.simulate import _forward_dynamics_fn, _geometry
+
+    rng = np.random.default_rng(7)
+    for mode in ("L", "R"):
+        fd = _forward_dynamics_fn(BIPED, mode)
+        for _ in range(5):
+            q, qd, u = rng.normal(size=5), rng.normal(size=5), rng.normal(size=6) * 20
+            ref = BIPED.forward_dynamics(q, qd, u, mode)
+            np.testing.assert_allclose(fd(q, qd, u), ref, rtol=1e-12, atol=1e-10)
+            g = _geometry(BIPED.params, q, mode)
+            w = BIPED.world_points(q, mode)
+            assert g[0] == pytest.approx(BIPED.swing_ankle_height(q, mode), abs=1e-14)
+            assert g[1] == pytest.approx(w["hip"][1], abs=1e-14)
+            assert g[2] == pytest.approx(w["knee_l"][1], abs=1e-14)
+            assert g[3] == pytest.approx(w["knee_r"][1], abs=1e-14)
+            assert g[4] == abs(q[0])

@@ -507,6 +507,56 @@ class _Controller:
         return u
 
 
+def _forward_dynamics_fn(biped: Biped, mode: str) -> Callable:
+    """``fd(q, qd, u) -> q̈`` for one mode: Biped.forward_dynamics without argument checks.
+
+    Uses the same Pinocchio ABA as :meth:`Biped.forward_dynamics` (paper coordinates mapped by
+    the mode's constant T); it is checked against the public method at construction and the
+    public method is used instead if the model's internals differ.
+    """
+    import pinocchio as pin
+
+    def public(q, qd, u):
+        return biped.forward_dynamics(q, qd, u, mode)
+
+    try:
+        mm = biped._modes[mode]
+        model, data, T, Tinv = mm.model, mm.data, mm.T, mm.Tinv
+        TinvT_B = Tinv.T @ mm.B
+        idx = np.asarray(mm.u_index)
+
+        def fast(q, qd, u):
+            return Tinv @ pin.aba(model, data, T @ q, T @ qd, TinvT_B @ u[idx])
+
+        rng = np.random.default_rng(0)
+        for _ in range(2):
+            q, qd, u = rng.normal(size=5), rng.normal(size=5), rng.normal(size=6) * 10
+            ref = public(q, qd, u)
+            if not np.allclose(fast(q, qd, u), ref, rtol=1e-12, atol=1e-10):
+                return public
+        return fast
+    except Exception:  # noqa: BLE001 - any change of the internals: use the public API
+        return public
+
+
+def _geometry(p, q: np.ndarray, mode: str) -> np.ndarray:
+    """(swing sole height, hip height, knee_l height, knee_r height, |θ_body|) above ground.
+
+    Scalar closed form of :meth:`Biped.points` (model.md kinematics); the tests hold it to
+    Biped.points.
+    """
+    tb = q[0]
+    pt_l, pt_r = q[1] - tb, q[2] - tb
+    ps_l, ps_r = pt_l - q[3], pt_r - q[4]
+    kl = -p.l_thigh * math.cos(pt_l)
+    kr = -p.l_thigh * math.cos(pt_r)
+    al = kl - p.l_shank * math.cos(ps_l)
+    ar = kr - p.l_shank * math.cos(ps_r)
+    st, sw = (al, ar) if mode == "L" else (ar, al)
+    h0 = p.ankle_height
+    return np.array([sw - st, h0 - st, kl - st + h0, kr - st + h0, abs(tb)])
+
+
 def _effective(u: np.ndarray, mode: str) -> np.ndarray:
     """u with the (ineffective) swing-ankle torque set to 0."""
     u = np.array(u, dtype=float)
@@ -528,35 +578,21 @@ class _Segment:
         self.mode = mode
         self.ufun = ufun
         self.armed = armed
-        self.st = "ankle_" + _SIDE[mode]
-        self.sw = "ankle_" + _SIDE[_OTHER[mode]]
         self._gkey = None
         self._g = None
         self._ckey = None
         self._c = None
-        self.nfev = 0
+        self.fd = sim.fd[mode]
 
     def rhs(self, t, y):
-        self.nfev += 1
-        qdd = self.biped.forward_dynamics(y[:5], y[5:], self.ufun(t, y), self.mode)
+        qdd = self.fd(y[:5], y[5:], self.ufun(t, y))
         return np.concatenate([y[5:], qdd])
 
     # geometry: swing sole height, hip height, body margin, knee heights
     def geometry(self, t, y) -> np.ndarray:
         key = (t, y.tobytes())
         if key != self._gkey:
-            pts = self.biped.points(y[:5])
-            st_y = pts[self.st][1]
-            h0 = self.biped.params.ankle_height
-            self._g = np.array(
-                [
-                    pts[self.sw][1] - st_y,
-                    h0 - st_y,
-                    pts["knee_l"][1] - st_y + h0,
-                    pts["knee_r"][1] - st_y + h0,
-                    abs(y[0]),
-                ]
-            )
+            self._g = _geometry(self.biped.params, y, self.mode)
             self._gkey = key
         return self._g
 
@@ -622,6 +658,7 @@ class _Sim:
         self.atol = atol
         self.rec: dict[str, list] = {k: [] for k in ("t", "x", "u", "mode", "sx", "F", "cop")}
         self.h_last: float | None = None
+        self.fd = {m: _forward_dynamics_fn(biped, m) for m in ("L", "R")}
         self.nfev = 0
 
     # contact -------------------------------------------------------------------------
@@ -629,7 +666,7 @@ class _Sim:
         """Margins (N, toe, heel, friction) and the GroundReaction for state x and input u."""
         b = self.biped
         q, qd = x[:5], x[5:]
-        qdd = b.forward_dynamics(q, qd, u, mode)
+        qdd = self.fd[mode](q, qd, u)
         gr = b.ground_reaction(q, qd, qdd, mode)
         Fx, N = float(gr.force[0]), float(gr.force[1])
         p = b.params
@@ -658,23 +695,17 @@ class _Sim:
         fc = self.fall
         if fc is None:
             return None
-        pts = self.biped.points(x[:5])
-        h0 = self.biped.params.ankle_height
-        st_y = pts["ankle_" + _SIDE[mode]][1]
-        hip_y = h0 - st_y
+        sw_h, hip_y, knee_l, knee_r, body = _geometry(self.biped.params, x, mode)
         if fc.hip_min is not None and hip_y < fc.hip_min:
             return FAIL_HIP, f"hip at {hip_y:.4g} m < hip_min = {fc.hip_min:g} m"
-        if fc.body_max is not None and abs(x[0]) > fc.body_max:
-            return FAIL_BODY, f"|theta_body| = {abs(x[0]):.4g} rad > {fc.body_max:g} rad"
+        if fc.body_max is not None and body > fc.body_max:
+            return FAIL_BODY, f"|theta_body| = {body:.4g} rad > {fc.body_max:g} rad"
         if fc.knees:
-            for side in ("l", "r"):
-                y = pts["knee_" + side][1] - st_y + h0
+            for side, y in (("l", knee_l), ("r", knee_r)):
                 if y < -fc.ground_tol:
                     return FAIL_KNEE, f"knee_{side} at height {y:.3g} m"
-        if fc.swing_foot:
-            y = pts["ankle_" + _SIDE[_OTHER[mode]]][1] - st_y
-            if y < -fc.ground_tol:
-                return FAIL_SWING, f"swing sole at height {y:.3g} m"
+        if fc.swing_foot and sw_h < -fc.ground_tol:
+            return FAIL_SWING, f"swing sole at height {sw_h:.3g} m"
         if self.physical and fc.contact:
             return self._contact_failure(margins, gr)
         return None
@@ -925,8 +956,7 @@ class _Sim:
         for m in ("L", "R"):
             sel = modes == m
             if np.any(sel):
-                M = b.mass_matrix_batch(q[sel], m)
-                ke = 0.5 * np.einsum("ki,kij,kj->k", qd[sel], M, qd[sel])
+                ke = [b.kinetic_energy(a, v, m) for a, v in zip(q[sel], qd[sel], strict=True)]
                 pe = b.total_mass * b.params.gravity * (h0 + com_y[sel] - st[sel, 1])
                 energy[sel] = ke + pe
         return Trajectory(
@@ -976,7 +1006,8 @@ class _Sim:
         if sol.status < 0:
             raise RuntimeError(f"solve_ivp failed at t = {sol.t[-1]:.6g}: {sol.message}")
         if t_eval is None and len(sol.t) >= 2:
-            self.h_last = float(sol.t[-1] - sol.t[-2]) if sol.status == 0 else self.h_last
+            # the largest accepted step, allowed to grow: saves the step-size search
+            self.h_last = 2.0 * float(np.max(np.diff(sol.t)))
         hit = None
         if sol.status == 1:
             best = None
