@@ -1,0 +1,143 @@
+"""Regenerate the paper's gaits (gaits/*.json): gamma = 6000 (slow) and 12000 (fast).
+
+For each profile: optimise slow and fast from the built-in guess (multi-start Nelder-Mead,
+restarts, SLSQP), then continuation (each warm-started from the other's gait, the better kept),
+then the library consistency check with repair.  Also writes the stand-still waypoint.
+
+    .venv/bin/python tools/optimize_paper_gaits.py                  # both profiles
+    .venv/bin/python tools/optimize_paper_gaits.py --profile physical
+    .venv/bin/python tools/optimize_paper_gaits.py --gamma 8000 --out /tmp/g.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _bar(total, desc):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="eval", smoothing=0.05, dynamic_ncols=True)
+
+
+def _budget(design):
+    starts = design.starts
+    return starts * (design.restarts + 1) * (design.maxfev + 1) + 4000
+
+
+def run_one(biped, design, desc, initial=None, strict=True):
+    from gbmpc.gait import optimize_gait
+
+    bar = _bar(_budget(design), desc)
+    try:
+        g = optimize_gait(biped, design, initial=initial, progress=bar.update, strict=strict)
+    finally:
+        bar.close()
+    return g
+
+
+def summarise(name, g):
+    m = g.metrics
+    o = m.get("optimiser", {})
+    return (
+        f"{name:12s} gamma={g.gamma:7.0f} T1={g.T1:.3f} T={g.T:.3f} v={m['speed']:.3f} "
+        f"s={m['step_length']:.3f} Jex={m['J_cycle_exact']:.1f} Jmid={m['J_cycle_midpoint']:.1f} "
+        f"feasible={m['feasible']} active={m['active_constraints']} "
+        f"wall={o.get('wall_time', float('nan')):.0f}s"
+    )
+
+
+def optimise_profile(biped, profile, outdir, continuation=True):
+    from gbmpc.gait import GaitDesign, consistency_check, cycle_cost
+
+    suffix = "" if profile == "physical" else "_paper"
+    strict = profile == "physical"
+    designs = {
+        name: GaitDesign.from_toml(ROOT / "configs" / f"gait_{name}{suffix}.toml")
+        for name in ("slow", "fast")
+    }
+    gaits, walls = {}, {}
+    for name, d in designs.items():
+        t0 = time.perf_counter()
+        gaits[name] = run_one(biped, d, f"{profile}:{name}", strict=strict)
+        walls[name] = time.perf_counter() - t0
+        print(summarise(name, gaits[name]), flush=True)
+    if continuation:
+        for name, other in (("slow", "fast"), ("fast", "slow")):
+            d = replace(designs[name], starts=1)
+            t0 = time.perf_counter()
+            try:
+                g = run_one(
+                    biped, d, f"{profile}:{name}<-{other}", initial=gaits[other], strict=strict
+                )
+            except RuntimeError as exc:
+                print(f"continuation {name} <- {other} failed: {exc}")
+                continue
+            walls[name] += time.perf_counter() - t0
+            own = cycle_cost(biped, gaits[name], gaits[name].gamma)
+            new = cycle_cost(biped, g, gaits[name].gamma)
+            print(f"continuation {name} <- {other}: J {own:.2f} -> {new:.2f}", flush=True)
+            if new < own:
+                g.metrics["continuation_from"] = other
+                gaits[name] = g
+    rep = consistency_check(biped, [gaits["slow"], gaits["fast"]], repair=True)
+    gaits["slow"], gaits["fast"] = rep.gaits
+    print(f"consistency ({profile}): ok={rep.ok} table=\n{rep.table}\nrepairs={rep.repairs}")
+    for name, g in gaits.items():
+        g.metrics["consistency_ok"] = bool(rep.ok)
+        g.metrics["wall_time_total"] = walls[name]
+        path = outdir / f"{name}{suffix}.json"
+        g.to_json(path)
+        print("wrote", path, "|", summarise(name, g), flush=True)
+    return gaits
+
+
+def main(argv=None) -> int:
+    from gbmpc.gait import GaitDesign, stand_still
+    from gbmpc.model import Biped
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--profile", choices=("physical", "paper", "both"), default="both")
+    ap.add_argument("--out-dir", default=str(ROOT / "gaits"))
+    ap.add_argument("--no-continuation", action="store_true")
+    ap.add_argument("--gamma", type=float, help="optimise a single gait at this gamma")
+    ap.add_argument("--speed", type=float, help="a single gait at this speed (bisection)")
+    ap.add_argument("--config", help="TOML design for --gamma/--speed")
+    ap.add_argument("--out", help="output JSON for --gamma/--speed")
+    a = ap.parse_args(argv)
+    biped = Biped()
+    if a.gamma is not None or a.speed is not None:
+        from gbmpc.gait import gait_for_speed
+
+        d = GaitDesign.from_toml(a.config) if a.config else GaitDesign()
+        if a.profile != "both":
+            d = replace(d, profile=a.profile, cost=None)
+        if a.speed is not None:
+            g = gait_for_speed(biped, a.speed, d)
+        else:
+            g = run_one(biped, replace(d, gamma=a.gamma), f"gamma={a.gamma:g}")
+        print(summarise("gait", g))
+        if a.out:
+            g.to_json(a.out)
+        return 0
+    outdir = Path(a.out_dir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    profiles = ("physical", "paper") if a.profile == "both" else (a.profile,)
+    for p in profiles:
+        optimise_profile(biped, p, outdir, continuation=not a.no_continuation)
+    stand_still(biped).to_json(outdir / "stand.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
