@@ -403,3 +403,31 @@ def test_internal_fast_paths_match_the_public_model():
             assert g[2] == pytest.approx(w["knee_l"][1], abs=1e-14)
             assert g[3] == pytest.approx(w["knee_r"][1], abs=1e-14)
             assert g[4] == abs(q[0])
+
+
+def test_resample_on_impact_and_max_impacts():
+    ctl = LiftingController()
+    tr = simulate(
+        BIPED, ctl, descend_x0(), "L", 0.25, rate=500.0, fall=None, resample_on_impact=True
+    )
+    te = tr.events[0].t
+    assert te in ctl.calls and len(ctl.calls) == 126
+    k = int(np.nonzero(tr.t == te)[0][-1])
+    assert tr.mode[k] == "R" and not np.array_equal(tr.u[k], tr.u[k - 1])
+    tr = simulate(
+        BIPED, LiftingController(), descend_x0(), "L", 0.25, rate=500.0, fall=None, max_impacts=0
+    )
+    assert tr.status == "max_impacts" and tr.steps == 0 and not tr.fell
+    assert tr.t[-1] == pytest.approx(te, abs=1e-9)
+    assert abs(BIPED.swing_ankle_height(tr.x[-1, :5], "L")) < 1e-9
+
+
+def test_push_continuous_equals_zoh_with_zero_torque():
+    x0 = np.concatenate([Q_BAL, np.zeros(5)])
+    pushes = [Push(0.0105, 5.0), Push(0.02, -3.0, "hip")]
+    a = simulate(BIPED, zero, x0, "L", 0.03, disturbances=pushes, fall=None)
+    b = simulate(BIPED, zero, x0, "L", 0.03, disturbances=pushes, fall=None, rate=None)
+    assert len(a.pushes) == len(b.pushes) == 2
+    for pa, pb in zip(a.pushes, b.pushes, strict=True):
+        np.testing.assert_allclose(pa.qd_plus, pb.qd_plus, atol=1e-9)
+    np.testing.assert_allclose(a.x[-1], b.x[-1], atol=1e-9)
