@@ -508,10 +508,12 @@ def mode_invariance(
     and only the edges that need it); a sample at or below ``c + eps_g`` in (0, h) is a
     witness of failure. ``eps_g = 16 eps (l_thigh + l_shank) ≈ 3e-15 m`` is the rounding of a
     computed height: a clearance below it cannot be told from a touch (so a swing ankle
-    that exactly grazes the ground fails), and every certificate must clear it too. After ``max_depth`` splits (interval ~ h / 64 / 8^12) an uncertified interval
+    that exactly grazes the ground fails), and every certificate must clear it too.
+    After ``max_depth`` splits (interval ~ h / 64 / 8^12) an uncertified interval
     fails the edge conservatively: the height is within rounding of the threshold there.
     Interior local minima (sign changes - to + of g' between samples at any level) are
-    refined by vectorised bisection on g' to machine precision to report ``min_height``.
+    refined by vectorised safeguarded Newton on g' (bisection fallback) to machine precision
+    to report ``min_height``.
 
     Parameters
     ----------
