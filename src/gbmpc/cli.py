@@ -51,8 +51,8 @@ def _transition_demo(biped, out: Path) -> dict:
     t = np.linspace(0.0, h, 201)
     q, qd, v = transition.cubic(x0, x1, h, t)
     u = biped.inverse_dynamics_batch(q, qd, v, "L")
-    j_mid = float(transition.midpoint_cost(biped, x0, x1, h, "L")[0])
-    j_exact = float(transition.exact_cost(biped, x0, x1, h, "L", nodes=16)[0])
+    j_mid = float(transition.midpoint_cost(biped, x0, x1, h, "L"))
+    j_exact = float(transition.exact_cost(biped, x0, x1, h, "L", nodes=16))
     inv = transition.mode_invariance(biped, x0, x1, h, "L", pre_impact_end=False)
     path = viz.plot_transition(biped, q, qd, v, u, t, "L", out / "transition.png")
     return {

@@ -916,7 +916,9 @@ class _Sim:
                 t_eval = np.append(grid, t_stop)
                 seg = _Segment(self, mode, ufun, self.armed)
                 sol, hit = self.integrate(seg, self.t, t_stop, self.x, t_eval=t_eval)
-                for ti, yi in zip(sol.t, sol.y.T, strict=True):
+                # solve_ivp returns y as an empty list when a terminal event precedes t_eval
+                ys = np.reshape(np.asarray(sol.y, dtype=float), (len(self.x), -1))
+                for ti, yi in zip(sol.t, ys.T, strict=True):
                     yi = np.array(yi, dtype=float)
                     if self.fail(self.record(ti, yi, ufun(ti, yi), mode, self.sx), ti):
                         return
