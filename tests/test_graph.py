@@ -492,3 +492,13 @@ def test_build_edges_dask_bit_identical(biped):
     ):
         remote = build_edges(biped, X, modes, kinds, [0.25], chunk_size=32, cluster=client)
     assert remote == serial
+
+
+def test_plot_delegates_to_viz(tmp_path):
+    pytest.importorskip("gbmpc.viz")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    g = make_graph(two_cycle_edges())
+    g.plot(tmp_path / "graph.png")
+    assert (tmp_path / "graph.png").stat().st_size > 0
