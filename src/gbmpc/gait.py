@@ -38,6 +38,7 @@ __all__ = [
     "evaluate_gait",
     "cycle_cost",
     "consistency_check",
+    "CycleController",
     "gait_for_speed",
     "SCHEMA",
 ]
@@ -989,7 +990,6 @@ def evaluate_gait(biped, gait: Gait, design: GaitDesign | None = None, dense: in
     for key in ("ab", "bc"):
         n0 = 0 if key == "ab" else dense
         work += float(np.trapezoid(power[n0 : n0 + dense], prof[key]["t"]))
-    step = float(r["Pr"][0])
     F = cat["F"]
     with np.errstate(divide="ignore", invalid="ignore"):
         fr = np.abs(F[:, 0]) / F[:, 1]
@@ -1005,13 +1005,28 @@ def evaluate_gait(biped, gait: Gait, design: GaitDesign | None = None, dense: in
     imp = w["impulse"][0]
     vl = _swing_velocity(biped, xc[:5], xc[5:])
     active_tol = 0.05
-    feasible = all(v >= -1e-6 for v in scaled.values())
+    # J_cycle and mode invariance by the shared functions of gbmpc.cost / gbmpc.transition
+    from gbmpc import cost as gcost
+    from gbmpc import transition as tr
+
+    xs = np.stack([xa, xb, xc])
+    hs = np.array([T1, T - T1])
+    Rm = np.diag(prob.R)
+    c_ex, _, _ = gcost.edge_costs(biped, xs[:-1], xs[1:], hs, ["L", "L"], 0.0, "exact", R=Rm)
+    c_mid, pr_e, _ = gcost.edge_costs(biped, xs[:-1], xs[1:], hs, ["L", "L"], 0.0, "midpoint", R=Rm)
+    mi = tr.mode_invariance(biped, xs[:-1], xs[1:], hs, "L", pre_impact_end=[False, True])
+    step = float(np.sum(pr_e))
+    gm = float(gait.gamma)
+    feasible = all(v >= -1e-6 for v in scaled.values()) and bool(np.all(mi.ok))
     m = gait.metrics
     m.update(
-        J_cycle_exact=float(r["J_exact"][0]),
-        J_cycle_midpoint=float(r["J_midpoint"][0]),
-        transition_cost_exact=[float(x) for x in r["exact"][0]],
-        transition_cost_midpoint=[float(x) for x in r["midpoint"][0]],
+        J_cycle_exact=float(np.sum(c_ex) - gm * step),
+        J_cycle_midpoint=float(np.sum(c_mid) - gm * step),
+        transition_cost_exact=[float(x) for x in c_ex],
+        transition_cost_midpoint=[float(x) for x in c_mid],
+        exact_over_midpoint=float(np.sum(c_ex) / np.sum(c_mid)),
+        mode_invariance_certified=bool(np.all(mi.ok)),
+        mode_invariance_min_height=[float(x) for x in mi.min_height],
         progress=step,
         speed=step / T,
         step_length=step,
@@ -1146,6 +1161,49 @@ def gait_for_speed(
             break
         lo, hi = (mid, hi) if g.speed < speed else (lo, mid)
     return g
+
+
+# ---------------------------------------------------------------------------- closed loop
+class CycleController:
+    """The real-time input of III-F along a gait cycle, for :func:`gbmpc.simulate.simulate`.
+
+    ``u(t) = F_I(q)^-1 (v*(t) - G_I(q, q̇))`` (exact inverse dynamics on the measured state)
+    with the cubic of the current edge.  The first edge of each half cycle is re-anchored at
+    the measured post-impact state (``on_impact``); edges are timed from the actual
+    touchdown, and the last edge of a half cycle extrapolates its cubic until the swing foot
+    actually strikes.  Between impacts it is a pure function of (t, x).
+    """
+
+    def __init__(self, biped, gait: Gait, mode0: str = "L", t0: float = 0.0) -> None:
+        if gait.kind != "walk":
+            raise ValueError("CycleController needs a walking gait")
+        self.biped, self.gait = biped, gait
+        self.half = 0 if mode0 == "L" else 1
+        self.t0 = float(t0)
+        self.anchor = None
+
+    def _edge(self, t):
+        g = self.gait
+        even = self.half % 2 == 0
+        first, second = (("a", "b"), ("b", "c")) if even else (("d", "e"), ("e", "f"))
+        mode = "L" if even else "R"
+        tau = t - self.t0
+        if tau < g.T1:
+            x0 = self.anchor if self.anchor is not None else g.x(first[0])
+            return x0, g.x(first[1]), g.T1, tau, mode
+        return g.x(second[0]), g.x(second[1]), g.T - g.T1, tau - g.T1, mode
+
+    def update(self, t, x):
+        from gbmpc.transition import realtime_input
+
+        x0, x1, h, tau, mode = self._edge(t)
+        x = np.asarray(x, dtype=float)
+        return realtime_input(self.biped, x0, x1, h, tau, x[:5], x[5:], mode)
+
+    def on_impact(self, t, x_plus, new_mode):
+        self.half += 1
+        self.t0 = float(t)
+        self.anchor = np.asarray(x_plus, dtype=float).copy()
 
 
 # ---------------------------------------------------------------------------- stand-still

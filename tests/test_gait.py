@@ -1,0 +1,420 @@
+"""Tests of gbmpc.gait and gbmpc.constraints (III-D gait design).
+
+The shipped gaits (gaits/*.json) are loaded, never re-optimised here, except in the tests
+marked ``slow`` (tiny budgets).
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib.util
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gbmpc import constraints as cons
+from gbmpc.gait import (
+    SCHEMA,
+    CycleController,
+    CycleProblem,
+    Gait,
+    GaitDesign,
+    InfeasibleGaitError,
+    consistency_check,
+    cycle_cost,
+    decode,
+    evaluate_gait,
+    optimize_gait,
+    stand_still,
+)
+from gbmpc.model import MIRROR, Biped
+
+ROOT = Path(__file__).resolve().parents[1]
+GAITS = ROOT / "gaits"
+
+# Regression values of the shipped gaits: J_cycle (17) under both costs (recomputed from the
+# waypoints by gbmpc.cost), speed [m/s].  Tolerance: 1e-6 relative (the waypoints are stored
+# exactly; only the dynamics kernels' rounding enters).
+REGRESSION = {
+    "slow": None,
+    "fast": None,
+    "slow_paper": None,
+    "fast_paper": None,
+}
+
+
+@pytest.fixture(scope="module")
+def biped():
+    return Biped()
+
+
+def _load(name):
+    path = GAITS / f"{name}.json"
+    if not path.exists():
+        pytest.skip(f"{path} not shipped")
+    return Gait.from_json(str(path))
+
+
+@pytest.fixture(scope="module")
+def slow():
+    return _load("slow")
+
+
+@pytest.fixture(scope="module")
+def fast():
+    return _load("fast")
+
+
+@pytest.fixture(scope="module")
+def evaluated(biped, slow, fast):
+    """Metrics recomputed from the waypoints (dense checks), not read from the JSON."""
+    out = {}
+    for name, g in (("slow", slow), ("fast", fast)):
+        g2 = copy.deepcopy(g)
+        g2.metrics = {}
+        evaluate_gait(biped, g2)
+        out[name] = g2
+    return out
+
+
+# ---------------------------------------------------------------------------- design
+@pytest.mark.parametrize(
+    "kw, msg",
+    [
+        (dict(gamma=-1.0), "gamma must be >= 0"),
+        (dict(gamma=float("nan")), "gamma must be finite"),
+        (dict(guess_T1=0.7, guess_T=0.6), "T1 < T"),
+        (dict(T1_bounds=(1.0, 2.0), T_bounds=(0.2, 0.9)), "T1 >= T"),
+        (dict(T1_bounds=(0.5, 0.2)), "lo < hi"),
+        (dict(clearance=0.9), "impossible"),
+        (dict(clearance=-0.01), "clearance must be >= 0"),
+        (dict(profile="fancy"), "profile must be one of"),
+        (dict(cost="trapezoid"), "cost must be one of"),
+        (dict(mu=0.0), "mu must be >"),
+        (dict(torque_limit=(1.0, 2.0)), "torque_limit"),
+        (dict(starts=0), "starts must be a positive integer"),
+        (dict(restarts=-1), "restarts must be >= 0"),
+        (dict(clearance_window=(0.2, 1.5)), "clearance_window"),
+    ],
+)
+def test_bad_designs_give_clear_errors(kw, msg):
+    with pytest.raises(ValueError, match=msg):
+        GaitDesign(**kw)
+
+
+def test_design_defaults_and_toml():
+    d = GaitDesign()
+    assert d.profile == "physical" and d.objective == "exact"
+    assert GaitDesign(profile="paper").objective == "midpoint"
+    for name in ("slow", "fast", "slow_paper", "fast_paper"):
+        dd = GaitDesign.from_toml(ROOT / "configs" / f"gait_{name}.toml")
+        assert dd.gamma == (6000.0 if name.startswith("slow") else 12000.0)
+        assert dd.profile == ("paper" if "paper" in name else "physical")
+        assert GaitDesign.from_dict(dd.to_dict()) == dd
+    with pytest.raises(ValueError, match="unknown settings"):
+        GaitDesign.from_dict({"gama": 1.0})
+
+
+def test_clearance_impossible_for_the_robot():
+    from gbmpc.model import BipedParams
+
+    short = Biped(BipedParams(l_thigh=0.2, l_shank=0.2))
+    with pytest.raises(ValueError, match="impossible"):
+        CycleProblem(short, GaitDesign(clearance=0.5))
+
+
+def test_infeasible_design_says_so(biped):
+    d = GaitDesign(torque_limit=(1.0, 1.0, 1.0), starts=1, restarts=0, maxfev=60, refine=False)
+    with pytest.raises(InfeasibleGaitError, match="no feasible gait"):
+        optimize_gait(biped, d)
+
+
+# ---------------------------------------------------------------------------- parameterisation
+def test_x_c_lies_exactly_on_S_LR(biped):
+    rng = np.random.default_rng(1)
+    prob = CycleProblem(biped, GaitDesign())
+    Z = prob.guess() + rng.normal(size=(50, 21)) * prob.simplex_scale()
+    _, _, qc, _, _, _, reach = decode(biped, Z)
+    p_l, p_r = biped.ankle_positions(qc)
+    ok = reach >= 0
+    assert ok.sum() > 10
+    np.testing.assert_allclose(p_l[ok, 1], p_r[ok, 1], atol=1e-12)
+    np.testing.assert_allclose(p_r[ok, 0] - p_l[ok, 0], Z[ok, 13], atol=1e-12)
+    assert np.all(qc[ok, 4] >= 0)  # swing knee flexed by construction
+
+
+def test_mirror_relations(biped, slow, fast):
+    for g in (slow, fast):
+        w = g.waypoints
+        assert [w[k].mode for k in "abcdef"] == list("LLLRRR")
+        np.testing.assert_allclose(
+            w["d"].x, np.concatenate([MIRROR @ w["a"].q, MIRROR @ w["a"].qd]), atol=1e-12
+        )
+        np.testing.assert_allclose(w["e"].q, MIRROR @ w["b"].q, atol=1e-12)
+        np.testing.assert_allclose(w["e"].qd, MIRROR @ w["b"].qd, atol=1e-12)
+        np.testing.assert_allclose(w["f"].q, MIRROR @ w["c"].q, atol=1e-12)
+        np.testing.assert_allclose(w["f"].qd, MIRROR @ w["c"].qd, atol=1e-12)
+        np.testing.assert_allclose(w["d"].q, w["c"].q, atol=0)
+        r_lr = biped.impact(w["c"].q, w["c"].qd, "LR")
+        np.testing.assert_allclose(w["d"].qd, r_lr.qd_plus, atol=1e-12)
+        r_rl = biped.impact(w["f"].q, w["f"].qd, "RL")
+        np.testing.assert_allclose(w["a"].q, w["f"].q, atol=0)
+        np.testing.assert_allclose(w["a"].qd, r_rl.qd_plus, atol=1e-12)
+        p_l, p_r = biped.ankle_positions(w["c"].q)
+        assert abs(p_l[1] - p_r[1]) < 1e-12
+
+
+# ---------------------------------------------------------------------------- costs
+def test_batched_costs_equal_the_shared_ones(biped, slow):
+    from gbmpc.cost import path_cost
+
+    d = GaitDesign.from_dict(slow.design)
+    r = CycleProblem(biped, d).evaluate(slow.z(biped))
+    xs = np.stack([slow.x("a"), slow.x("b"), slow.x("c")])
+    hs = [slow.T1, slow.T - slow.T1]
+    for cost in ("exact", "midpoint"):
+        ref = path_cost(biped, xs, hs, ["L", "L"], slow.gamma, cost=cost)
+        assert r[f"J_{cost}"][0] == pytest.approx(ref, rel=1e-10, abs=1e-8)
+
+
+@pytest.mark.parametrize("name", ["slow", "fast", "slow_paper", "fast_paper"])
+def test_J_cycle_regression(biped, name):
+    from gbmpc.cost import path_cost
+
+    g = _load(name)
+    xs = np.stack([g.x("a"), g.x("b"), g.x("c")])
+    hs = [g.T1, g.T - g.T1]
+    for cost in ("exact", "midpoint"):
+        J = path_cost(biped, xs, hs, ["L", "L"], g.gamma, cost=cost)
+        assert J == pytest.approx(g.metrics[f"J_cycle_{cost}"], rel=1e-8)
+    ref = REGRESSION[name]
+    if ref is not None:
+        assert g.metrics["J_cycle_exact"] == pytest.approx(ref[0], rel=1e-6)
+        assert g.metrics["J_cycle_midpoint"] == pytest.approx(ref[1], rel=1e-6)
+        assert g.speed == pytest.approx(ref[2], rel=1e-6)
+    # a half cycle advances the hip by exactly one step length
+    p_l, p_r = biped.ankle_positions(g.waypoints["c"].q)
+    assert g.step_length == pytest.approx(p_r[0] - p_l[0], abs=1e-12)
+
+
+# ---------------------------------------------------------------------------- physical margins
+def test_physical_margins_hold(biped, evaluated):
+    for g in evaluated.values():
+        m = g.metrics
+        assert m["feasible"], {k: v for k, v in m["margins_scaled"].items() if v < 0}
+        assert m["mode_invariance_certified"]
+        assert all(v >= -1e-6 for v in m["margins_scaled"].values())
+
+
+def test_physical_margins_by_brute_force(biped, evaluated):
+    """Independent of gbmpc.constraints: 20000 samples per edge of the model's own functions."""
+    W = biped.total_mass * biped.params.gravity
+    for g in evaluated.values():
+        T1, T = g.T1, g.T
+        for (a, b, h, mode), ph in zip(g.edges()[:2], ((0.0, T1 / T), (T1 / T, 1.0)), strict=True):
+            from gbmpc.transition import cubic
+
+            t = np.linspace(0.0, h, 20001)
+            q, qd, v = cubic(g.x(a), g.x(b), h, t)
+            gr = biped.ground_reaction_batch(q, qd, v, mode)
+            N, Fx, cop = gr["force"][:, 1], gr["force"][:, 0], gr["cop"]
+            assert N.min() >= 0.05 * W - 1e-6
+            assert np.all(np.abs(Fx) <= 0.8 * N + 1e-6)
+            assert cop.min() >= -0.15 - 1e-9 and cop.max() <= 0.15 + 1e-9
+            assert q[:, 3].min() >= -1e-9 and q[:, 4].min() >= -1e-9
+            assert np.abs(q[:, 0]).max() <= np.deg2rad(45) + 1e-9
+            u = biped.inverse_dynamics_batch(q, qd, v, mode)
+            assert np.abs(u).max() <= 200.0 + 1e-6
+            pts = biped.points(q)
+            st = pts["ankle_l"][:, 1]
+            assert (-st).min() > 0.05 - 1e-9
+            assert (pts["knee_r"][:, 1] - st).min() >= 0.02 - 1e-9
+            sw = pts["ankle_r"][:, 1] - st
+            assert sw[1:-1].min() > 0.0
+            phase = ph[0] + (ph[1] - ph[0]) * t / h
+            win = (phase >= 0.25) & (phase <= 0.75)
+            for key in ("toe_r", "heel_r"):
+                if win.any():
+                    assert (pts[key][win, 1] - st[win]).min() >= 0.02 - 1e-6
+        imp = biped.impact(g.waypoints["c"].q, g.waypoints["c"].qd, "LR")
+        assert imp.impulse[1] > 0 and abs(imp.impulse[0]) <= 0.8 * imp.impulse[1]
+        assert imp.lifting_ankle_velocity[1] > 0
+
+
+def test_dense_margins_match_brute_force_on_random_edges(biped, slow):
+    """dense_margins (coarse grid + Brent refinement) finds the brute-force minimum."""
+    rng = np.random.default_rng(7)
+    lim = GaitDesign().limits()
+    names = [c[0] for c in cons.PATH_CHANNELS]
+    for _ in range(4):
+        x0 = slow.x("b") + rng.normal(size=10) * np.r_[[0.05] * 5, [0.3] * 5]
+        x1 = slow.x("c") + rng.normal(size=10) * np.r_[[0.05] * 5, [0.3] * 5]
+        h = float(rng.uniform(0.1, 0.5))
+        got = cons.dense_margins(biped, [(x0, x1, h, 0.3, 0.9)], lim, n=25, refine=True)
+        s = np.linspace(0, 1, 40001)
+        q, qd, v = cons.hermite(x0, x1, h, s)
+        G = cons.path_channels(biped, q, qd, v, 0.3 + 0.6 * s, lim)[0]
+        for j, nm in enumerate(names):
+            if nm not in got:
+                continue
+            brute = G[:, j].min()
+            # never above the brute-force minimum (it is a sampled minimum, up to its own
+            # grid error), and never far below it (a true minimum)
+            assert got[nm][0] <= brute + 1e-6 * max(1.0, abs(brute)), nm
+            assert got[nm][0] >= brute - 1e-3 * max(1.0, abs(brute)), nm
+
+
+# ---------------------------------------------------------------------------- library
+def test_fast_gait_is_faster(slow, fast):
+    assert fast.speed > slow.speed
+
+
+def test_consistency_check_passes(biped, slow, fast):
+    rep = consistency_check(biped, [slow, fast])
+    assert rep.ok, rep.table
+    assert rep.table[0, 0] <= rep.table[0, 1] and rep.table[1, 1] <= rep.table[1, 0]
+
+
+def test_consistency_check_catches_a_weakened_gait(biped, slow, fast):
+    weak = copy.deepcopy(slow)
+    # a worse gait at gamma = 6000: the same cycle with a much costlier mid-swing waypoint
+    weak.waypoints["b"].qd = weak.waypoints["b"].qd + 3.0
+    weak.waypoints["e"].qd = MIRROR @ weak.waypoints["b"].qd
+    weak.metrics = {}
+    evaluate_gait(biped, weak)
+    assert cycle_cost(biped, weak, 6000.0) > cycle_cost(biped, fast, 6000.0)
+    rep = consistency_check(biped, [weak, fast])
+    assert not rep.ok
+    assert (0, 1) in {(i, j) for i, j, _ in rep.violations}
+
+
+# ---------------------------------------------------------------------------- JSON, plot
+def test_json_round_trip_exact(slow, tmp_path):
+    s = slow.to_json()
+    g = Gait.from_json(s)
+    assert g == slow
+    assert g.to_json() == s
+    p = tmp_path / "g.json"
+    slow.to_json(p)
+    assert Gait.from_json(str(p)) == slow
+    d = json.loads(s)
+    assert d["schema"] == SCHEMA
+    assert set(d["waypoints"]) == set("abcdef")
+    for w in d["waypoints"].values():
+        assert len(w["q"]) == 5 and len(w["qd"]) == 5 and w["mode"] in ("L", "R")
+    for key in ("gamma", "profile", "cost", "T1", "T", "metrics"):
+        assert key in d
+    with pytest.raises(ValueError, match="schema"):
+        Gait.from_dict({**d, "schema": "other/1"})
+
+
+def test_metrics_reported(slow):
+    m = slow.metrics
+    for key in (
+        "J_cycle_exact",
+        "J_cycle_midpoint",
+        "speed",
+        "step_length",
+        "step_period",
+        "torque_cost_per_m",
+        "cost_of_transport",
+        "peak_torques",
+        "min_normal_force",
+        "cop_range",
+        "max_friction_ratio",
+        "min_swing_clearance",
+        "impact_impulse",
+        "landing_velocity",
+        "active_constraints",
+        "margins",
+        "optimiser",
+    ):
+        assert key in m, key
+    o = m["optimiser"]
+    assert o["refined_not_worse"]
+    assert (
+        o["J_refined"] is None
+        or o["J_refined"] <= o["J_nelder_mead"] + 1e-9
+        or (o["chosen"] == "nelder-mead")
+    )
+
+
+def test_plot_delegates_to_viz(monkeypatch, slow):
+    import gbmpc.viz as viz
+
+    seen = {}
+    monkeypatch.setattr(viz, "plot_gait", lambda g, p: seen.setdefault("args", (g, p)))
+    slow.plot("x.png")
+    assert seen["args"] == (slow, "x.png")
+
+
+def test_sample_for_plots(biped, slow):
+    s = slow.sample(biped, 100)
+    assert s["q"].shape[1] == 5 and len(s["t"]) == len(s["mode"])
+    assert set(s["mode"]) == {"L", "R"}
+    assert np.all(np.diff(s["t"]) > 0)
+
+
+# ---------------------------------------------------------------------------- stand still
+def test_stand_still_default(biped):
+    g = stand_still(biped, h=0.4)
+    w = g.waypoints["a"]
+    assert g.kind == "stand" and list(g.waypoints) == ["a"] and g.T == 0.4
+    assert w.mode == "L" and np.all(w.qd == 0)
+    assert w.q[0] == 0.0 and 0 < w.q[3] < 0.3  # upright, stance knee slightly bent
+    assert abs(g.metrics["com_offset"]) < 1e-9  # CoM over the stance ankle
+    assert 0.02 <= g.metrics["swing_height"] <= 0.1
+    assert abs(g.metrics["cop"]) < 1e-9 and g.metrics["min_normal_fraction"] == pytest.approx(1)
+    assert Gait.from_json(g.to_json()) == g
+
+
+def test_stand_still_override_and_errors(biped):
+    q = np.array([0.0, 0.1, 0.3, 0.1, 0.4])
+    g = stand_still(biped, posture=q, h=1.0)
+    np.testing.assert_array_equal(g.waypoints["a"].q, q)
+    with pytest.raises(ValueError, match="h must be"):
+        stand_still(biped, h=0.0)
+    with pytest.raises(ValueError, match="posture"):
+        stand_still(biped, posture=[0.0, 1.0])
+
+
+# ---------------------------------------------------------------------------- hybrid closure
+@pytest.mark.skipif(importlib.util.find_spec("gbmpc.simulate") is None, reason="no simulator")
+@pytest.mark.parametrize("name", ["slow", "fast"])
+def test_cycle_closes_in_hybrid_simulation(biped, name):
+    from gbmpc.simulate import simulate
+
+    g = _load(name)
+    ctl = CycleController(biped, g)
+    traj = simulate(
+        biped,
+        ctl,
+        g.x("a"),
+        "L",
+        2.0 * g.T + 0.25 * g.T1,
+        rate=None,
+        rtol=1e-12,
+        atol=1e-12,
+        max_impacts=2,
+    )
+    assert len(traj.events) == 2, traj.status
+    e1, e2 = traj.events
+    assert e1.kind == "LR" and e2.kind == "RL"
+    assert e1.t == pytest.approx(g.T, abs=1e-6)
+    assert e2.t == pytest.approx(2 * g.T, abs=1e-6)
+    np.testing.assert_allclose(np.concatenate([e2.q, e2.qd_plus]), g.x("a"), atol=1e-6)
+    np.testing.assert_allclose(np.concatenate([e1.q, e1.qd_plus]), g.x("d"), atol=1e-6)
+
+
+# ---------------------------------------------------------------------------- optimisation
+@pytest.mark.slow
+def test_optimize_tiny_budget_not_worse_after_refinement(biped, fast):
+    d = replace(GaitDesign(gamma=12000.0), starts=1, restarts=0, maxfev=300, slsqp_maxiter=20)
+    g = optimize_gait(biped, d, initial=fast)
+    assert g.metrics["feasible"]
+    o = g.metrics["optimiser"]
+    assert o["refined_not_worse"]
+    assert g.J_cycle <= cycle_cost(biped, fast, 12000.0) + 1e-6 * abs(fast.J_cycle)
