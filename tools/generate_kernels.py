@@ -27,9 +27,13 @@ combinations of q.  In h the velocities are rewritten in the absolute link rates
 ``r = (θ̇_body, φ̇_thigh_l, φ̇_shank_l, φ̇_thigh_r, φ̇_shank_r)`` (a constant invertible map of
 q̇), where the centrifugal/Coriolis terms are sums of ``sin(.) r_j²`` (the cross terms cancel).
 Every trigonometric atom is evaluated from the sines and cosines of the five absolute angles by
-the angle-addition formulas (10 transcendental calls per state).  Parameter coefficients,
-atoms and rates each go through ``sympy.cse``.  Everything is sorted, so the output text is
-deterministic.
+the angle-addition formulas (10 transcendental calls per state).  Each output is then
+``K(p) @ basis(q, q̇)``: the basis functions (1, ±sin/cos of the atoms, atom × r_j²) are a
+gather from small per-state tables, and K is a constant matrix of parameter coefficients built
+once per call; the coefficients go through ``sympy.cse``.  M is assembled from its 15
+upper-triangle entries.  The generated code works in blocks of ``CHUNK`` states (cache, and
+no BLAS threading on the tiny products).  Everything is sorted, so the output text is
+deterministic (checked under different ``PYTHONHASHSEED``).
 """
 
 from __future__ import annotations
@@ -140,27 +144,6 @@ def _canonical(arg):
     if arg.could_extract_minus_sign():
         return sp.expand(-arg), -1
     return arg, 1
-
-
-def _rows(A, names) -> list[str]:
-    """Code for ``A @ names`` row by row (A an integer matrix)."""
-    out = []
-    for i in range(A.rows):
-        terms = []
-        for j in range(A.cols):
-            a = int(A[i, j])
-            if a == 0:
-                continue
-            mag = "" if abs(a) == 1 else f"{abs(a)} * "
-            terms.append((a < 0, mag + names[j]))
-        text = ""
-        for neg, t in terms:
-            if not text:
-                text = ("-" if neg else "") + t
-            else:
-                text += (" - " if neg else " + ") + t
-        out.append(text)
-    return out
 
 
 def _kernel(d, *, name, args, doc, outputs, with_rates, matrix):

@@ -10,15 +10,19 @@ tests hold it to Pinocchio at 1e-12 (scale-aware).  Mode R follows by the mirror
 (:meth:`~gbmpc.model.Biped.mass_matrix`, :meth:`~gbmpc.model.Biped.bias`), kept for tests and
 benchmarks.
 
-Measured cost, µs per state (one core of an Intel Xeon VM, numpy 2.4, Table-I parameters;
-``python -m gbmpc.kernels`` reprints it)::
+Measured cost, µs per state (best of 7; 2-core Intel Xeon VM shared with other jobs, load
+average ≈ 4 during the run, so these are pessimistic; numpy 2.4, OpenBLAS, Table-I params;
+``python -m gbmpc.kernels`` reprints them)::
 
     k        M kernel   h kernel   M+h kernel   M+h Pinocchio loop
-    10000      0.09       0.07       0.16          17
-      100      0.30       0.26       0.56          17
+    10000    0.24       0.21       0.47-0.70    24-33
+      100    0.37       0.35       0.73-0.92    22-34
 
-(the numbers are filled in from the measurement reported in the commit that introduced
-the kernel; see :func:`benchmark`).
+Timing the generated functions directly gave 0.19-0.24 (M) and 0.16-0.19 (h) µs per state
+for k = 1e3-1e5, and the Pinocchio loop 17-21 µs per state at a lighter load.  The kernel
+works in blocks of ``_kernels_generated.CHUNK`` = 2048 states: larger blocks fall out of
+cache and let OpenBLAS spawn threads for the small matrix products, which was up to 10x
+slower under load.
 """
 
 from __future__ import annotations
