@@ -862,6 +862,8 @@ class Biped:
     def inverse_dynamics_batch(self, q, qd, v, mode) -> np.ndarray:
         """Eq. (5) for many states: (k, 5) each -> u (k, 6), swing-ankle torque 0."""
         v = np.atleast_2d(check_vector(v, "v", 5, batch=True))
+        if np.shape(np.atleast_2d(q)) != v.shape:
+            raise ValueError(f"v must have the shape of q {np.shape(q)}, got {v.shape}")
         M = self.mass_matrix_batch(q, mode)
         h = self.bias_batch(q, qd, mode)
         gen = np.einsum("kij,kj->ki", M, v) + h
