@@ -102,6 +102,48 @@ def optimise_profile(biped, profile, outdir, continuation=True):
     return gaits
 
 
+def sweep(biped, out, gammas=(2000, 4000, 6000, 8000, 10000, 12000, 14000, 16000, 18000, 20000)):
+    """Speed, step length and cost of transport against gamma (physical profile)."""
+    import json
+
+    from gbmpc.gait import Gait, GaitDesign
+
+    base = GaitDesign.from_toml(ROOT / "configs" / "gait_slow.toml")
+    warm = [Gait.from_json(str(ROOT / "gaits" / f"{n}.json")) for n in ("slow", "fast")]
+    rows = []
+    for gm in gammas:
+        d = replace(base, gamma=float(gm), starts=1, restarts=1, maxfev=3000)
+        best = None
+        for w in warm:
+            try:
+                g = run_one(biped, d, f"sweep {gm}", initial=w)
+            except RuntimeError as exc:
+                print(f"gamma {gm}: {exc}")
+                continue
+            if best is None or g.J_cycle < best.J_cycle:
+                best = g
+        if best is None:
+            continue
+        warm = [best, warm[-1]]
+        m = best.metrics
+        rows.append(
+            dict(
+                gamma=float(gm),
+                speed=m["speed"],
+                step_length=m["step_length"],
+                T=best.T,
+                T1=best.T1,
+                cost_of_transport=m["cost_of_transport"],
+                J_cycle_exact=m["J_cycle_exact"],
+                J_cycle_midpoint=m["J_cycle_midpoint"],
+                active_constraints=m["active_constraints"],
+            )
+        )
+        print(summarise(f"sweep {gm}", best), flush=True)
+        out.write_text(json.dumps({"schema": "gbmpc.gait-sweep/1", "rows": rows}, indent=1))
+    return 0
+
+
 def main(argv=None) -> int:
     from gbmpc.gait import GaitDesign, stand_still
     from gbmpc.model import Biped
@@ -114,8 +156,15 @@ def main(argv=None) -> int:
     ap.add_argument("--speed", type=float, help="a single gait at this speed (bisection)")
     ap.add_argument("--config", help="TOML design for --gamma/--speed")
     ap.add_argument("--out", help="output JSON for --gamma/--speed")
+    ap.add_argument(
+        "--sweep",
+        action="store_true",
+        help="gamma sweep 2000..20000 (continuation from gaits/slow.json)",
+    )
     a = ap.parse_args(argv)
     biped = Biped()
+    if a.sweep:
+        return sweep(biped, Path(a.out or ROOT / "gaits" / "sweep_physical.json"))
     if a.gamma is not None or a.speed is not None:
         from gbmpc.gait import gait_for_speed
 
