@@ -90,7 +90,7 @@ def optimise_profile(biped, profile, outdir, continuation=True):
             if new < own:
                 g.metrics["continuation_from"] = other
                 gaits[name] = g
-    rep = consistency_check(biped, [gaits["slow"], gaits["fast"]], repair=True)
+    rep = consistency_check(biped, [gaits["slow"], gaits["fast"]], repair=True, strict=strict)
     gaits["slow"], gaits["fast"] = rep.gaits
     print(f"consistency ({profile}): ok={rep.ok} table=\n{rep.table}\nrepairs={rep.repairs}")
     for name, g in gaits.items():

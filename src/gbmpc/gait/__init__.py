@@ -1,0 +1,56 @@
+"""Gait design: waypoints and transition times by Downhill-Simplex (paper III-D).
+
+The symmetric cycle ``a -(T1)-> b -(T-T1)-> c => d -(T1)-> e -(T-T1)-> f => a`` has the
+unknowns x_b, x_c, T1, T.  Here x_c lies *exactly* on S_LR by construction: it is given by the
+torso angle, the stance (left) hip and knee, the step length s and, by two-link inverse
+kinematics with a flexed knee, the swing leg whose ankle is s ahead of the stance ankle at the
+same height.  The other waypoints follow from the mirror relations (16) and the impacts:
+``x_d = (q_c, H_LR(q_c) q̇_c)``, ``x_e = C x_b``, ``x_f = C x_c``,
+``x_a = (C q_c, H_RL(C q_c) C q̇_c)``.
+
+Decision vector z (21): ``q_b (5), q̇_b (5), theta_body_c, theta_hip_l_c, theta_knee_l_c,
+step length, q̇_c (5), T1, T``.
+
+The objective is J_cycle (17), the path cost over the half cycle a -> b -> c, with the exact
+(quadrature of u^T R u along the cubic) or the midpoint (the paper's J̃*) transition cost.
+"""
+
+from __future__ import annotations
+
+from gbmpc.gait.design import COSTS, PROFILES, GaitDesign, InfeasibleGaitError
+from gbmpc.gait.motions import CycleController, stand_still
+from gbmpc.gait.optimize import (
+    ConsistencyReport,
+    consistency_check,
+    cycle_cost,
+    evaluate_gait,
+    gait_for_speed,
+    gait_from_z,
+    optimize_gait,
+)
+from gbmpc.gait.problem import CycleProblem, decode, leg_ik
+from gbmpc.gait.result import NZ, SCHEMA, WAYPOINTS, Gait, Waypoint
+
+__all__ = [
+    "GaitDesign",
+    "Gait",
+    "Waypoint",
+    "InfeasibleGaitError",
+    "CycleProblem",
+    "optimize_gait",
+    "stand_still",
+    "evaluate_gait",
+    "cycle_cost",
+    "consistency_check",
+    "CycleController",
+    "gait_for_speed",
+    "SCHEMA",
+    "COSTS",
+    "PROFILES",
+    "WAYPOINTS",
+    "NZ",
+    "ConsistencyReport",
+    "decode",
+    "leg_ik",
+    "gait_from_z",
+]

@@ -1,0 +1,235 @@
+"""The gait design (what an optimisation is asked to do), validated with clear errors."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from gbmpc import constraints as cons
+
+__all__ = ["GaitDesign", "InfeasibleGaitError", "PROFILES", "COSTS"]
+
+PROFILES = ("paper", "physical")
+COSTS = ("exact", "midpoint")
+
+
+class InfeasibleGaitError(RuntimeError):
+    """The optimiser found no gait that meets the design's constraints."""
+
+
+def _real(name, v, lo=None, hi=None, lo_open=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise ValueError(f"GaitDesign.{name} must be a real number, got {v!r}")
+    v = float(v)
+    if not np.isfinite(v):
+        raise ValueError(f"GaitDesign.{name} must be finite, got {v!r}")
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        raise ValueError(f"GaitDesign.{name} must be {'>' if lo_open else '>='} {lo:g}, got {v!r}")
+    if hi is not None and v > hi:
+        raise ValueError(f"GaitDesign.{name} must be <= {hi:g}, got {v!r}")
+    return v
+
+
+def _pair(name, v):
+    try:
+        a, b = (float(x) for x in v)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"GaitDesign.{name} must be a pair (lo, hi), got {v!r}") from exc
+    if not (np.isfinite(a) and np.isfinite(b)) or a >= b:
+        raise ValueError(f"GaitDesign.{name} must be finite with lo < hi, got {v!r}")
+    return a, b
+
+
+@dataclass(frozen=True)
+class GaitDesign:
+    """What a gait optimisation is asked to do (validated on construction).
+
+    Parameters
+    ----------
+    gamma : float
+        Speed weight gamma of eq. (14) (>= 0).
+    profile : {"physical", "paper"}
+        Constraint profile (see :mod:`gbmpc.constraints`).
+    cost : {"exact", "midpoint"} or None
+        Objective transition cost; None: exact for physical, midpoint for paper.
+    T1_bounds, T_bounds : (float, float)
+        Bounds on T1 (a to b) and on the half-cycle time T [s].
+    h_min : float
+        Minimum duration of each edge [s] (so T - T1 >= h_min).
+    clearance : float
+        Swing toe/heel clearance over ``clearance_window`` of the swing [m].
+    clearance_window : (float, float)
+        Fractions of the swing time.
+    mu, normal_min, knee_min, body_max_deg, hip_min, knee_height_min, lift_min, landing_min,
+    impulse_min, torque_limit :
+        Constraint limits (see :class:`gbmpc.constraints.Limits`).
+    R : tuple of 6 floats or None
+        Diagonal of the input weight R (None = identity).
+    guess_step, guess_T, guess_T1, guess_hip : float
+        Built-in initial guess: step length [m], T, T1 [s], hip height [m].
+    starts, restarts, maxfev : int
+        Nelder-Mead starts (the first from the guess, the others perturbed), restarts of each
+        (a fresh simplex at its best point) and evaluations per Nelder-Mead run.
+    penalty : float
+        Weight of the quadratic exterior penalty of the scaled constraints.
+    safety : float
+        Constraints are imposed with this margin in scaled units (1 = 1 cm, 0.01 rad, 1 % of
+        the weight, 1 N m) so that the dense re-check between samples holds.
+    grid : int
+        Samples per edge in the optimisation (endpoints included: grid + 1).
+    refine : bool
+        Run the SLSQP refinement after Nelder-Mead.
+    slsqp_maxiter, slsqp_ftol :
+        SLSQP settings.
+    seed : int
+        Seed of the perturbed starts.
+    """
+
+    gamma: float = 6000.0
+    profile: str = "physical"
+    cost: str | None = None
+    T1_bounds: tuple[float, float] = (0.05, 1.5)
+    T_bounds: tuple[float, float] = (0.15, 3.0)
+    h_min: float = 0.05
+    clearance: float = 0.02
+    clearance_window: tuple[float, float] = (0.25, 0.75)
+    mu: float = 0.8
+    normal_min: float = 0.05
+    knee_min: float = 0.0
+    body_max_deg: float = 45.0
+    hip_min: float = 0.05
+    knee_height_min: float = 0.02
+    lift_min: float = 0.02
+    landing_min: float = 0.01
+    impulse_min: float = 0.1
+    torque_limit: tuple[float, float, float] = (200.0, 200.0, 200.0)
+    R: tuple[float, ...] | None = None
+    guess_step: float = 0.5
+    guess_T: float = 0.6
+    guess_T1: float = 0.3
+    guess_hip: float = 0.74
+    starts: int = 3
+    restarts: int = 2
+    maxfev: int = 6000
+    penalty: float = 30.0
+    safety: float = 0.05
+    grid: int = 32
+    refine: bool = True
+    slsqp_maxiter: int = 300
+    slsqp_ftol: float = 1e-8
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        g = _real("gamma", self.gamma)
+        if g < 0:
+            raise ValueError(f"GaitDesign.gamma must be >= 0 (a speed weight), got {self.gamma!r}")
+        if self.profile not in PROFILES:
+            raise ValueError(f"GaitDesign.profile must be one of {PROFILES}, got {self.profile!r}")
+        if self.cost is not None and self.cost not in COSTS:
+            raise ValueError(f"GaitDesign.cost must be one of {COSTS} or None, got {self.cost!r}")
+        t1 = _pair("T1_bounds", self.T1_bounds)
+        tt = _pair("T_bounds", self.T_bounds)
+        h = _real("h_min", self.h_min, lo=0.0, lo_open=True)
+        if t1[0] <= 0:
+            raise ValueError(f"GaitDesign.T1_bounds must be positive, got {self.T1_bounds!r}")
+        if t1[0] + h > tt[1]:
+            raise ValueError(
+                f"GaitDesign: T1 >= T for every admissible time: T1_min + h_min = "
+                f"{t1[0] + h:g} s exceeds T_max = {tt[1]:g} s"
+            )
+        c = _real("clearance", self.clearance, lo=0.0)
+        if c >= 0.8:
+            raise ValueError(
+                f"GaitDesign.clearance = {c:g} m is impossible: a swing foot cannot rise by a "
+                "leg length (0.8 m for Table I)"
+            )
+        w = _pair("clearance_window", self.clearance_window)
+        if w[0] < 0 or w[1] > 1:
+            raise ValueError(f"GaitDesign.clearance_window must lie in [0, 1], got {w}")
+        _real("mu", self.mu, lo=0.0, lo_open=True)
+        _real("normal_min", self.normal_min, lo=0.0, hi=0.99)
+        _real("body_max_deg", self.body_max_deg, lo=0.0, lo_open=True, hi=180.0)
+        for nm in ("knee_min", "hip_min", "knee_height_min", "lift_min", "landing_min"):
+            _real(nm, getattr(self, nm))
+        _real("impulse_min", self.impulse_min, lo=0.0)
+        if len(tuple(self.torque_limit)) != 3:
+            raise ValueError("GaitDesign.torque_limit must be (hip, knee, ankle) limits")
+        for v in self.torque_limit:
+            _real("torque_limit", v, lo=0.0, lo_open=True)
+        if self.R is not None:
+            if len(tuple(self.R)) != 6:
+                raise ValueError("GaitDesign.R must be the 6 diagonal weights of R or None")
+            for v in self.R:
+                _real("R", v, lo=0.0)
+        _real("guess_step", self.guess_step, lo=0.0, lo_open=True, hi=1.6)
+        gT = _real("guess_T", self.guess_T, lo=0.0, lo_open=True)
+        gT1 = _real("guess_T1", self.guess_T1, lo=0.0, lo_open=True)
+        if gT1 >= gT:
+            raise ValueError(
+                f"GaitDesign: the guess needs T1 < T, got guess_T1 = {gT1:g} >= guess_T = {gT:g}"
+            )
+        _real("guess_hip", self.guess_hip, lo=0.2, hi=0.8)
+        for nm in ("starts", "maxfev", "grid", "slsqp_maxiter"):
+            v = getattr(self, nm)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"GaitDesign.{nm} must be a positive integer, got {v!r}")
+        if self.grid < 4:
+            raise ValueError(f"GaitDesign.grid must be >= 4, got {self.grid!r}")
+        if isinstance(self.restarts, bool) or not isinstance(self.restarts, int):
+            raise ValueError(f"GaitDesign.restarts must be an integer >= 0, got {self.restarts!r}")
+        if self.restarts < 0:
+            raise ValueError(f"GaitDesign.restarts must be >= 0, got {self.restarts!r}")
+        _real("penalty", self.penalty, lo=0.0, lo_open=True)
+        _real("safety", self.safety, lo=0.0)
+        _real("slsqp_ftol", self.slsqp_ftol, lo=0.0, lo_open=True)
+
+    @property
+    def objective(self) -> str:
+        """The transition cost actually optimised."""
+        if self.cost is not None:
+            return self.cost
+        return "exact" if self.profile == "physical" else "midpoint"
+
+    def limits(self) -> cons.Limits:
+        """The constraint limits of this design."""
+        return cons.Limits(
+            profile=self.profile,
+            mu=self.mu,
+            normal_min=self.normal_min,
+            knee_min=self.knee_min,
+            body_max=float(np.deg2rad(self.body_max_deg)),
+            hip_min=self.hip_min,
+            knee_height_min=self.knee_height_min,
+            clearance=self.clearance,
+            clearance_window=tuple(self.clearance_window),
+            lift_min=self.lift_min,
+            landing_min=self.landing_min,
+            impulse_min=self.impulse_min,
+            torque_limit=tuple(self.torque_limit),
+        )
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        for k, v in d.items():
+            if isinstance(v, tuple):
+                d[k] = list(v)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> GaitDesign:
+        known = {f.name for f in fields(cls)}
+        bad = set(d) - known
+        if bad:
+            raise ValueError(f"GaitDesign: unknown settings {sorted(bad)}")
+        kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()}
+        return cls(**kw)
+
+    @classmethod
+    def from_toml(cls, path) -> GaitDesign:
+        """Read a design from a TOML file (keys as the fields; an optional [gait] table)."""
+        import tomllib
+
+        with open(path, "rb") as fh:
+            d = tomllib.load(fh)
+        return cls.from_dict(d.get("gait", d))

@@ -1,0 +1,122 @@
+"""The III-F controller along a cycle, and the designer's stand-still motion."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import brentq
+
+from gbmpc import constraints as cons
+from gbmpc.gait.problem import leg_ik
+from gbmpc.gait.result import Gait, Waypoint
+
+__all__ = ["CycleController", "stand_still"]
+
+
+class CycleController:
+    """The real-time input of III-F along a gait cycle, for :func:`gbmpc.simulate.simulate`.
+
+    ``u(t) = F_I(q)^-1 (v*(t) - G_I(q, q̇))`` (exact inverse dynamics on the measured state)
+    with the cubic of the current edge.  The first edge of each half cycle is re-anchored at
+    the measured post-impact state (``on_impact``); edges are timed from the actual
+    touchdown, and the last edge of a half cycle extrapolates its cubic until the swing foot
+    actually strikes.  Between impacts it is a pure function of (t, x).
+    """
+
+    def __init__(self, biped, gait: Gait, mode0: str = "L", t0: float = 0.0) -> None:
+        if gait.kind != "walk":
+            raise ValueError("CycleController needs a walking gait")
+        self.biped, self.gait = biped, gait
+        self.half = 0 if mode0 == "L" else 1
+        self.t0 = float(t0)
+        self.anchor = None
+
+    def _edge(self, t):
+        g = self.gait
+        even = self.half % 2 == 0
+        first, second = (("a", "b"), ("b", "c")) if even else (("d", "e"), ("e", "f"))
+        mode = "L" if even else "R"
+        tau = t - self.t0
+        if tau < g.T1:
+            x0 = self.anchor if self.anchor is not None else g.x(first[0])
+            return x0, g.x(first[1]), g.T1, tau, mode
+        return g.x(second[0]), g.x(second[1]), g.T - g.T1, tau - g.T1, mode
+
+    def update(self, t, x):
+        from gbmpc.transition import realtime_input
+
+        x0, x1, h, tau, mode = self._edge(t)
+        x = np.asarray(x, dtype=float)
+        return realtime_input(self.biped, x0, x1, h, tau, x[:5], x[5:], mode)
+
+    def on_impact(self, t, x_plus, new_mode):
+        self.half += 1
+        self.t0 = float(t)
+        self.anchor = np.asarray(x_plus, dtype=float).copy()
+
+
+def stand_still(biped, posture=None, h: float = 0.5, knee: float = 0.1, lift: float = 0.05) -> Gait:
+    """The one-waypoint stand-still motion (a self-loop of time ``h``, gamma = 0).
+
+    Parameters
+    ----------
+    posture : array_like (5,), optional
+        The posture q (mode L, zero velocity).  Default: upright torso, stance knee bent by
+        ``knee`` rad, swing ankle ``lift`` m above the stance ankle right beside it, and the
+        stance hip chosen so that the centre of mass is over the stance ankle.
+    h : float
+        Self-loop time [s].
+    """
+    if not (np.isfinite(h) and h > 0):
+        raise ValueError(f"h must be a positive time, got {h!r}")
+    if posture is None:
+
+        def swing(thl):
+            p_l, _ = biped.ankle_positions(np.array([0.0, thl, 0.0, knee, 0.0]))
+            hr, kr, _ = leg_ik(biped, p_l + np.array([0.0, lift]), 0.0)
+            return np.array([0.0, thl, hr, knee, kr])
+
+        def f(thl):
+            q = swing(thl)
+            return biped.com_position(q)[0] - biped.ankle_positions(q)[0][0]
+
+        q = swing(brentq(f, -0.5, 0.8))
+    else:
+        q = np.asarray(posture, dtype=float)
+        if q.shape != (5,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"posture must be 5 finite angles, got {posture!r}")
+    mode = biped.mode_of(q)
+    if mode is None:
+        raise ValueError("stand-still posture must have one foot lower than the other")
+    qd = np.zeros(5)
+    x = np.concatenate([q, qd])
+    qq, qqd, v = cons.hermite(x, x, h, np.linspace(0, 1, 5))
+    u = biped.inverse_dynamics_batch(qq, qqd, v, mode)
+    gr = biped.ground_reaction_batch(qq, qqd, v, mode)
+    W = biped.total_mass * biped.params.gravity
+    uu = float(u[0] @ u[0])
+    com = biped.com_position(q)
+    st = biped.stance_ankle(q, mode)
+    g = Gait(
+        gamma=0.0,
+        profile="physical",
+        cost="exact",
+        T1=float(h),
+        T=float(h),
+        waypoints={"a": Waypoint(q.copy(), qd, mode)},
+        kind="stand",
+    )
+    g.metrics = dict(
+        J_cycle_exact=uu * h,
+        J_cycle_midpoint=uu * h,
+        speed=0.0,
+        step_length=0.0,
+        progress=0.0,
+        transition_cost_exact=[uu * h],
+        transition_cost_midpoint=[uu * h],
+        torques=[float(x) for x in u[0]],
+        min_normal_fraction=float(gr["force"][0, 1] / W),
+        cop=float(gr["cop"][0]),
+        com_offset=float(com[0] - st[0]),
+        swing_height=float(biped.swing_ankle_height(q, mode)),
+    )
+    return g
