@@ -82,23 +82,31 @@ def test_dynamics_residual_is_the_foot_mass():
 
 
 # ----------------------------------------------------------------------------- contact
-@pytest.mark.parametrize("mode", ["L", "R"])
-def test_static_standing_weight_and_cop(mode):
+@pytest.mark.parametrize(
+    ("mode", "params"),
+    [
+        ("L", BipedParams()),
+        ("R", BipedParams()),
+        ("L", BipedParams(ankle_height=0.05, foot_toe=0.18, foot_heel=0.08)),
+    ],
+)
+def test_static_standing_weight_and_cop(mode, params):
+    biped = Biped(params)
     q = Q_STAND if mode == "L" else mirror(Q_STAND)
     Q = np.tile(q, (101, 1))
     Z = np.zeros_like(Q)
-    r = validate_contact(BIPED, Q, Z, Z, mode, DT)
-    weight = BIPED.total_mass * BIPED.params.gravity
+    r = validate_contact(biped, Q, Z, Z, mode, DT)
+    weight = biped.total_mass * params.gravity
     assert r.flat_foot_held
     assert not r.model_cop_outside
-    assert r.max_slip < 1e-5
-    assert r.max_rotation < 1e-3  # the soft contact's own tilt: ~1.6e-4 rad
-    np.testing.assert_allclose(r.force_mujoco[:, 1], weight, atol=0.05)  # + 2e-3 N of foot
-    np.testing.assert_allclose(r.force_mujoco[:, 0], 0.0, atol=0.05)
-    cop = BIPED.ground_reaction(q, ZERO, ZERO, mode).cop
+    assert r.max_slip < 1e-6
+    assert r.max_rotation < 1e-3  # the soft contact's own tilt: ~1e-6 .. 1e-4 rad
+    # N = weight (+ 2e-3 N: the two feet), no horizontal force, the same CoP.
+    np.testing.assert_allclose(r.force_mujoco[:, 1], weight + 2 * 9.81 * FOOT_MASS, atol=0.01)
+    np.testing.assert_allclose(r.force_mujoco[:, 0], 0.0, atol=0.01)
+    cop = biped.ground_reaction(q, ZERO, ZERO, mode).cop
     assert abs(cop) > 0.02  # a non-trivial CoP
-    np.testing.assert_allclose(r.cop_mujoco, cop, atol=1e-4)
-    assert r.max_cop_err < 1e-4
+    np.testing.assert_allclose(r.cop_mujoco, cop, atol=1e-5)  # measured ~1e-7 m
 
 
 def test_gentle_motion_keeps_the_foot_flat_and_agrees():
@@ -107,9 +115,10 @@ def test_gentle_motion_keeps_the_foot_flat_and_agrees():
     assert not r.model_cop_outside
     assert r.flat_foot_held
     assert r.compared.sum() > 0.9 * len(r.t)
-    assert r.rms_force_err < 1.0 and r.max_force_err < 5.0  # of ~590 N
-    assert r.rms_cop_err < 1e-3 and r.max_cop_err < 3e-3
-    assert r.max_slip < 1e-3
+    # measured: |dF| rms 0.05 N, max 0.3 N (of ~590 N); CoP rms 0.1 mm, max 0.7 mm
+    assert r.rms_force_err < 0.5 and r.max_force_err < 3.0
+    assert r.rms_cop_err < 5e-4 and r.max_cop_err < 2e-3
+    assert r.max_slip < 1e-4 and r.max_rotation < 1e-4
     assert np.nanmax(np.abs(r.tracking_error)) < 1e-3
 
 
@@ -132,8 +141,8 @@ def test_cop_outside_the_foot_tips_the_mujoco_foot(dq, h, sign):
     # MuJoCo's foot tips shortly after our model's CoP leaves the sole, not before.
     assert r.t_model_violation <= r.t_tipped < r.t_model_violation + 0.1
     assert np.nanmax(sign * r.foot_rotation) > 0.03
-    # Before that, the two agree.
-    assert r.rms_cop_err < 4e-3
+    # Before that, the two agree (measured: CoP rms 0.5 mm, force rms 2 N).
+    assert r.rms_cop_err < 2e-3 and r.rms_force_err < 5.0
 
 
 def test_validate_contact_checks_its_arguments():

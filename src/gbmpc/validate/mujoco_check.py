@@ -37,7 +37,14 @@ collide; only the feet (boxes of length foot_heel + foot_toe, the ankle on the s
 MuJoCo does not allow massless moving bodies, so each foot has a small mass ``foot_mass``
 (default 1e-4 kg, 1.7e-6 of the robot's 60 kg) spread uniformly over its box. This is the only
 physical difference from the model and explains the residual of check 1, which shrinks
-proportionally with ``foot_mass``. The swing foot is held level by a weak PD on its ankle
+proportionally with ``foot_mass``. The feet's rotational inertia (``foot_inertia``,
+default 1e-4 kg m²) does not enter at all while a foot keeps its absolute angle — the stance
+foot is flat, the swing foot is held level, and in the fixed-stance check the swing foot's
+absolute angle is held at zero by the map T6 — so it is chosen for MuJoCo's sake: a foot of
+1e-4 kg with its box's own inertia (~1e-6 kg m²) between a 100 N m ankle motor and a soft
+contact makes the simulation blow up whenever the contact is incomplete. (While a foot tips,
+the extra inertia costs ~1e-4 × 100 rad/s² = 0.01 N m.) The swing foot is held level by a weak
+PD on its ankle
 (torque ~1e-5 N m); the stance foot carries the weight.
 """
 
@@ -55,6 +62,7 @@ except ImportError:  # pragma: no cover - exercised only without mujoco
     mujoco = None
 
 __all__ = [
+    "FOOT_INERTIA",
     "FOOT_MASS",
     "FOOT_THICKNESS",
     "FOOT_WIDTH",
@@ -70,6 +78,8 @@ __all__ = [
 
 #: Mass given to each (in the model massless) foot [kg].
 FOOT_MASS = 1e-4
+#: Rotational inertia of each foot [kg m^2] (irrelevant while the foot keeps its angle).
+FOOT_INERTIA = 1e-4
 #: Foot box thickness (above the sole) [m] and width (out of the plane) [m].
 FOOT_THICKNESS = 0.02
 FOOT_WIDTH = 0.1
@@ -105,18 +115,13 @@ def _rod_inertial(m: float, izz: float, com_z: float) -> str:
     )
 
 
-def _foot_box(p: BipedParams, foot_mass: float, name: str, mu: float) -> str:
+def _foot_box(p: BipedParams, foot_mass: float, foot_inertia: float, name: str, mu: float) -> str:
     """Inertial and box geom of a foot whose body frame is at the ankle (sole 'ankle_height'
     below it, toe forward)."""
     L = p.foot_toe + p.foot_heel
     cx = 0.5 * (p.foot_toe - p.foot_heel)
     cz = -p.ankle_height + 0.5 * FOOT_THICKNESS
-    a, b, c = L, FOOT_WIDTH, FOOT_THICKNESS
-    inertia = (
-        foot_mass * (b * b + c * c) / 12,
-        foot_mass * (a * a + c * c) / 12,
-        foot_mass * (a * a + b * b) / 12,
-    )
+    inertia = (foot_inertia, foot_inertia, foot_inertia)
     return (
         f'<inertial pos="{_vec(cx, 0, cz)}" mass="{_f(foot_mass)}" '
         f'diaginertia="{_vec(*inertia)}"/>\n'
@@ -144,6 +149,7 @@ def mjcf(
     fixed_stance: bool = False,
     *,
     foot_mass: float = FOOT_MASS,
+    foot_inertia: float = FOOT_INERTIA,
     mu: float = 0.8,
     timestep: float = 2.5e-4,
     timeconst: float = 0.002,
@@ -167,6 +173,9 @@ def mjcf(
         three hinges per leg, 9 DOFs) on a ground plane.
     foot_mass : float
         Mass of each foot [kg] (MuJoCo needs it > 0).
+    foot_inertia : float
+        Rotational inertia of each foot about its centre of mass [kg m²] (see the module
+        docstring: it does not enter while the foot keeps its angle).
     mu : float
         Coulomb friction coefficient of foot and ground.
     timestep : float
@@ -180,6 +189,8 @@ def mjcf(
     mode = check_mode(mode)
     if not foot_mass > 0:
         raise ValueError(f"foot_mass must be > 0 (MuJoCo bodies need mass), got {foot_mass!r}")
+    if not foot_inertia > 0:
+        raise ValueError(f"foot_inertia must be > 0, got {foot_inertia!r}")
     st, sw = _ST[mode], _SW[mode]
     Ib, It, Is = p.inertia("body"), p.inertia("thigh"), p.inertia("shank")
 
@@ -196,7 +207,7 @@ def mjcf(
             <body name="foot_{side}" pos="{_vec(0, 0, -p.l_shank)}">
               {_hinge(f"ankle_{side}", damping)}
               <site name="ankle_{side}" pos="0 0 0"/>
-              {_foot_box(p, foot_mass, f"foot_{side}", mu)}
+              {_foot_box(p, foot_mass, foot_inertia, f"foot_{side}", mu)}
             </body>
           </body>
         </body>"""
@@ -583,8 +594,9 @@ def validate_contact(
     kd: float = 20.0,
     rotation_tol: float = 0.01,
     slip_tol: float = 0.005,
-    settle: float = 0.1,
+    settle: float = 0.2,
     foot_mass: float = FOOT_MASS,
+    foot_inertia: float = FOOT_INERTIA,
     timeconst: float = 0.001,
     noslip_iterations: int = 0,
     stop_rotation: float = 0.3,
@@ -649,6 +661,7 @@ def validate_contact(
             mode,
             False,
             foot_mass=foot_mass,
+            foot_inertia=foot_inertia,
             mu=mu,
             timestep=h,
             timeconst=timeconst,
@@ -659,13 +672,12 @@ def validate_contact(
     rob = _FreeRobot(m, mode)
     st, sw = rob.st, rob.sw
     # Swing-foot level PD: about 60 rad/s on the foot's inertia about its ankle.
-    L = p.foot_toe + p.foot_heel
     cx, cz = 0.5 * (p.foot_toe - p.foot_heel), -p.ankle_height + 0.5 * FOOT_THICKNESS
-    I_foot = foot_mass * ((L * L + FOOT_THICKNESS**2) / 12 + cx * cx + cz * cz)
+    I_foot = foot_inertia + foot_mass * (cx * cx + cz * cz)
     kp_f, kd_f = I_foot * 60.0**2, 2 * I_foot * 60.0
     a_sw = _UI[sw][2]
 
-    def control(q_ref, qd_ref, qdd_ref):
+    def control(q_ref, qd_ref, qdd_ref, kp=kp, kd=kd):
         q, qd = rob.paper_state(d)
         v = qdd_ref + kp * (q_ref - q) + kd * (qd_ref - qd)
         u = biped.inverse_dynamics(q, qd, v, mode)
@@ -681,7 +693,7 @@ def validate_contact(
     mj.mj_forward(m, d)
     zero = np.zeros(5)
     for _ in range(int(round(settle / h))):
-        control(Q[0], zero, zero)
+        control(Q[0], zero, zero, kp=1600.0, kd=80.0)  # stiff (40 rad/s): settles fast
         mj.mj_step(m, d)
     # Keep the settled positions (contact preloaded), impose the reference velocity.
     fb = rob.foot_body[st]
