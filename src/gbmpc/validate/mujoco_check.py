@@ -35,7 +35,7 @@ collide; only the feet (boxes of length foot_heel + foot_toe, the ankle on the s
 ``ankle_height`` above the bottom face) touch the plane.
 
 MuJoCo does not allow massless moving bodies, so each foot has a small mass ``foot_mass``
-(default 1e-4 kg, 1.7e-6 of the robot's 60 kg) spread uniformly over its box. This is the only
+(default 1e-4 kg, 1.7e-6 of the robot's 60 kg) at the centre of its box. This is the only
 physical difference from the model and explains the residual of check 1, which shrinks
 proportionally with ``foot_mass``. The feet's rotational inertia (``foot_inertia``,
 default 1e-4 kg m²) does not enter at all while a foot keeps its absolute angle — the stance
@@ -44,8 +44,12 @@ absolute angle is held at zero by the map T6 — so it is chosen for MuJoCo's sa
 1e-4 kg with its box's own inertia (~1e-6 kg m²) between a 100 N m ankle motor and a soft
 contact makes the simulation blow up whenever the contact is incomplete. (While a foot tips,
 the extra inertia costs ~1e-4 × 100 rad/s² = 0.01 N m.) The swing foot is held level by a weak
-PD on its ankle
-(torque ~1e-5 N m); the stance foot carries the weight.
+PD on its ankle (~60 rad/s on the foot's inertia, torques ~1e-3 N m).
+
+Contact: elliptic friction cone with coefficient ``mu``, ``solref = (timeconst, 1)`` with a
+stiff 1 ms time constant and ``solimp = (0.99, 0.999, 0.5 mm)``, step 0.25 ms, the
+``implicitfast`` integrator. The box on the plane gives four corner contacts; MuJoCo's CoP is
+the normal-force-weighted mean of their x positions, measured from the simulated ankle.
 """
 
 from __future__ import annotations
@@ -152,7 +156,7 @@ def mjcf(
     foot_inertia: float = FOOT_INERTIA,
     mu: float = 0.8,
     timestep: float = 2.5e-4,
-    timeconst: float = 0.002,
+    timeconst: float = 0.001,
     dampratio: float = 1.0,
     noslip_iterations: int = 0,
 ) -> str:
@@ -181,7 +185,8 @@ def mjcf(
     timestep : float
         Integration step [s] (implicitfast integrator).
     timeconst, dampratio : float
-        Contact ``solref`` (stiff: a time constant of a few ms, critically damped).
+        Contact ``solref`` (stiff: a 1 ms time constant, critically damped; MuJoCo needs
+        ``timeconst >= 2 timestep``).
     noslip_iterations : int
         MuJoCo's post-solve no-slip iterations (0 = off).
     """
