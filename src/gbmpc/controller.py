@@ -1,0 +1,1088 @@
+"""The real-time controller of Graph-based MPC (paper III-F): trace the active subgraph.
+
+:class:`GraphController` is a controller for :func:`gbmpc.simulate.simulate` (``update(t, x)``
+and ``on_impact(t, x_plus, new_mode)``).  At every waypoint it looks up the edge
+``(x_k, x_k+1, h_k)`` of the active subgraph at the current node and, until the edge ends, applies
+
+    u(t) = F_I(q(t))^-1 (v(t) - G_I(q(t), q̇(t)))     (exact inverse dynamics, eq. 5)
+
+on the *measured* state, with ``v`` from the cubic of eq. (10) re-anchored at the state
+measured at the start of the edge (:class:`gbmpc.transition.InterWaypointController`).
+
+Timing
+------
+An edge that starts at the node reached at (planned) time ``t_k`` ends at ``t_k + h_k``.  The
+controller notices the end at its first call with ``t >= t_k + h_k`` (the next control sample
+in ZOH, or a solver stage in continuous mode), at time ``t_s``; the next edge's cubic is anchored
+at the state measured then, ``x(t_s)``, and keeps the planned arrival ``t_k + h_k + h_k+1`` (its
+duration is ``t_k + h_k + h_k+1 - t_s``; if that is below half of ``h_k+1`` the edge is re-timed
+to end at ``t_s + h_k+1``).  Impact edges (``h = 0``) are not control intervals: the touchdown is
+taken when the simulator reports it (``on_impact``) and the next edge starts there, from the
+measured post-impact state, timed from the touchdown.
+
+Touchdowns (``on_impact``)
+--------------------------
+* On plan: the controller was on the edge into a pre-impact node P (or extending it, see
+  below) and the touchdown is within ``impact_window`` s of the planned arrival: continue at the
+  post-impact node of P (the node its impact edge leads to).
+* Otherwise (early touchdown, late beyond the window, or a touchdown on an edge that does not end
+  at a pre-impact node): re-enter the graph at the post-impact node ``i`` of the new mode that
+  has an edge in the active subgraph and minimises
+
+      d(x⁺, x_i) + reentry_weight · (J_i − min_j J_j),
+
+  ``d`` the reset metric below and ``J`` the cost-to-go of the active subgraph (N steps).  If the
+  new mode has no such post-impact node, any node of the new mode with an edge is used.
+* Either way the next edge starts from the measured post-impact state ``x⁺``.
+
+Late touchdown: when an edge into a pre-impact node ends and no touchdown has happened, the
+controller keeps the same cubic and extrapolates it past ``h`` (``v*`` stays linear in t, so the
+commanded acceleration and the ground reaction do not jump; the cubic ends with the swing ankle
+moving down, ``g'(h) < 0``, so the foot keeps going down) until the simulator reports the
+touchdown.  (A jump to ``v* = 0`` at the planned arrival was tried first: on the physical-profile
+gaits it throws the centre of pressure off the foot.)  ``time_to_go`` is then negative.
+
+Motions: :meth:`GraphController.set_motion` selects the active subgraph; the change takes effect
+at the next waypoint (the end of the current edge or the next touchdown).
+
+Reset metric (:meth:`GraphController.reset`, re-entry): over nodes of the same mode,
+
+    d(x, x_i) = ||q − q_i||_2 + qd_weight · ||q̇ − q̇_i||_2     [rad, qd_weight in s]
+
+(``qd_weight`` = 0.1 s by default: joint rates are ~10x the angles on the gaits).  Only nodes
+with an edge in the active subgraph that are not pre-impact are candidates (a pre-impact
+node's only edge is its impact).
+
+Feedback laws (``law=``, never replacing the paper's silently):
+
+* ``"paper"`` -- III-F: re-anchor once per edge, feed-forward ``v*`` in between;
+* ``"reanchor"`` -- re-anchor the cubic at the measured state every ``reanchor_period`` s,
+  toward the same target at the same arrival time (not within ``reanchor_min`` s of the
+  arrival, where the cubic's accelerations blow up);
+* ``"pd"`` -- the paper's cubic from the edge start plus joint-space PD on top of inverse
+  dynamics: ``v = v* + Kp (q* − q) + Kd (q̇* − q̇)``.
+
+Continuous control (``simulate(..., rate=None)``) evaluates the controller at solver stages and
+then at the recorded samples (back in time).  The controller keeps its timeline of segments
+(each: anchor time, cubic coefficients, mode): a call at an earlier time uses the segment that
+was active then, so between touchdowns the input is a function of ``(t, x)`` only; an edge (or a
+re-anchor) starts at the first call at or after its planned time, whose state may be a solver's
+trial state (accurate to the solver's tolerance).  ``on_impact`` drops the segments that
+started after the touchdown (started at trial points beyond it).
+
+Hot path: ``update`` within an edge does one cubic evaluation and one Pinocchio RNEA with
+preallocated buffers and returns an internal (6,) buffer that the next call overwrites; starting
+an edge allocates its segment record and a log entry.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pinocchio as pin
+
+from gbmpc.graph import Graph
+from gbmpc.model import Biped, check_mode, check_vector
+from gbmpc.transition import InterWaypointController, hermite_coefficients
+
+__all__ = [
+    "LAWS",
+    "GraphController",
+    "ResetResult",
+    "Decision",
+    "Scenario",
+    "SurvivalResult",
+    "run_scenario",
+    "survival_sweep",
+]
+
+#: Feedback laws of :class:`GraphController`.
+LAWS: tuple[str, str, str] = ("paper", "reanchor", "pd")
+
+_EVENTS = ("start", "edge", "switch", "impact", "reenter", "late", "dead_end", "reset")
+
+
+@dataclass(frozen=True)
+class ResetResult:
+    """Where :meth:`GraphController.reset` put the controller.
+
+    Attributes
+    ----------
+    node : int
+        The node snapped to; ``name`` its name, ``mode`` its mode, ``kind`` its kind.
+    distance : float
+        ``d(x0, x_node) = ||q − q_i|| + qd_weight ||q̇ − q̇_i||`` (0 when exactly on the node).
+    dq, dqd : float
+        ``||q − q_i||`` [rad] and ``||q̇ − q̇_i||`` [rad/s].
+    exact : bool
+        ``x0`` equals the node's state exactly.
+    motion : str
+        The active motion.
+    """
+
+    node: int
+    name: str
+    mode: str
+    kind: str
+    distance: float
+    dq: float
+    dqd: float
+    exact: bool
+    motion: str
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One decision of the controller (an entry of :attr:`GraphController.log`).
+
+    ``event`` is one of ``start`` (first edge after a reset), ``edge`` (next edge at a waypoint),
+    ``switch`` (a requested motion took effect), ``impact`` (touchdown on plan), ``reenter``
+    (touchdown off plan: re-entry rule), ``late`` (edge into a pre-impact node ended without
+    touchdown: its cubic is extrapolated), ``dead_end`` (no edge at the node in the active
+    subgraph: re-entry by the reset metric), ``reset``.  ``node`` is the waypoint the decision is
+    taken at, ``edge`` the edge started (-1 = none), ``target`` its destination, ``h`` its
+    planned duration [s], ``t`` the time [s].
+    """
+
+    t: float
+    event: str
+    motion: str
+    node: int
+    edge: int = -1
+    target: int = -1
+    h: float = 0.0
+    detail: str = ""
+
+
+class _Segment:
+    """A piece of the reference: cubic coefficients in ``tau = t - t0`` and bookkeeping."""
+
+    __slots__ = (
+        "t0",
+        "t1",
+        "t_next",
+        "A",
+        "c2",
+        "c3",
+        "x0",
+        "mode",
+        "edge",
+        "src",
+        "dst",
+        "kind",
+        "late",
+    )
+
+    def __init__(self, t0, t1, t_next, A, x0, mode, edge, src, dst, kind):
+        self.t0 = float(t0)
+        self.t1 = float(t1)  # planned arrival at dst (inf: extension)
+        self.t_next = float(t_next)  # next advance (edge end or re-anchor)
+        self.set(A, x0)
+        self.mode = mode
+        self.edge = int(edge)
+        self.src = int(src)
+        self.dst = int(dst)
+        self.kind = kind  # "edge" or "reanchor"
+        self.late = False  # past its planned arrival at a pre-impact node, no touchdown yet
+
+    def set(self, A, x0) -> None:
+        self.A = np.ascontiguousarray(A, dtype=float)  # (4, 5): q* = A0 + A1 τ + A2 τ² + A3 τ³
+        self.c2 = 2.0 * self.A[2]  # v* = c2 + c3 τ
+        self.c3 = 6.0 * self.A[3]
+        self.x0 = np.array(x0, dtype=float)  # the anchor (measured state at t0)
+
+
+class _Law(InterWaypointController):
+    """InterWaypointController with in-place loading of a cubic and a given acceleration."""
+
+    def load(self, seg: _Segment) -> None:
+        self.mode = seg.mode
+        self.h = seg.t1 - seg.t0
+        self._c2[:] = seg.c2
+        self._c3[:] = seg.c3
+
+    def input_accel(self, v: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """u (6,) making q̈ = v at the measured (q, qd) (exact inverse dynamics)."""
+        model, data, T, TT, Binv, ui = self._stance[self.mode]
+        np.dot(T, q, out=self._qp)
+        np.dot(T, qd, out=self._qdp)
+        np.dot(T, v, out=self._vp)
+        tau_pin = pin.rnea(model, data, self._qp, self._qdp, self._vp)
+        np.dot(TT, tau_pin, out=self._gen)
+        np.dot(Binv, self._gen, out=self._uI)
+        u = self._u
+        u[:] = 0.0
+        u[ui] = self._uI
+        return u
+
+
+def _positive(value, name: str, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
+        raise ValueError(
+            f"{name} must be finite and {'>=' if allow_zero else '>'} 0, got {value!r}"
+        )
+    return v
+
+
+def _gain(value, name: str) -> np.ndarray:
+    try:
+        g = np.broadcast_to(np.asarray(value, dtype=float), (5,)).copy()
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a scalar or a (5,) array, got {value!r}") from exc
+    if not np.all(np.isfinite(g)) or np.any(g < 0):
+        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    return g
+
+
+class GraphController:
+    """Trace the active subgraph of a :class:`gbmpc.graph.Graph` (paper III-F).
+
+    Parameters
+    ----------
+    graph : Graph
+        Nodes, edges and one subgraph per motion.
+    biped : Biped, optional
+        The controller's model (default Table I). The simulated robot may differ.
+    motion : str, optional
+        Initial active motion (default: the first subgraph of ``graph``).
+    law : {"paper", "reanchor", "pd"}
+        Feedback law (module docstring); "paper" is III-F.
+    reanchor_period : float
+        Re-anchoring period [s] of ``law="reanchor"``.
+    reanchor_min : float
+        No re-anchoring within this time [s] of the planned arrival.
+    kp, kd : float or (5,) array
+        PD gains of ``law="pd"`` [1/s², 1/s] (default: ω = 20 rad/s, ζ = 1).
+    qd_weight : float
+        Weight [s] of the rate error in the reset / re-entry metric.
+    reentry_weight : float
+        Weight of the cost-to-go in the touchdown re-entry rule [per unit of J].
+    impact_window : float
+        A touchdown within this time [s] of the planned arrival at a pre-impact node is on plan.
+    schedule : sequence of (steps, motion), optional
+        Switch to ``motion`` after ``steps`` touchdowns counted from the last reset (requests
+        are applied like :meth:`set_motion`, i.e. at the next waypoint; ``steps = 0`` at reset).
+    x0, mode0, t0 :
+        If ``x0`` is given, :meth:`reset` is called with them.
+    """
+
+    def __init__(
+        self,
+        graph: Graph,
+        biped: Biped | None = None,
+        motion: str | None = None,
+        law: str = "paper",
+        *,
+        reanchor_period: float = 0.02,
+        reanchor_min: float = 0.03,
+        kp=400.0,
+        kd=40.0,
+        qd_weight: float = 0.1,
+        reentry_weight: float = 1e-4,
+        impact_window: float = 0.02,
+        schedule=(),
+        x0=None,
+        mode0: str | None = None,
+        t0: float = 0.0,
+    ) -> None:
+        if not isinstance(graph, Graph):
+            raise ValueError(f"graph must be a gbmpc.graph.Graph, got {type(graph).__name__}")
+        if not graph.subgraphs:
+            raise ValueError("graph must have at least one subgraph (motion)")
+        if biped is None:
+            biped = Biped()
+        if not isinstance(biped, Biped):
+            raise ValueError(f"biped must be a Biped, got {type(biped).__name__}")
+        if law not in LAWS:
+            raise ValueError(f"law must be one of {LAWS}, got {law!r}")
+        self.graph = graph
+        self.biped = biped
+        self.law = law
+        self.reanchor_period = _positive(reanchor_period, "reanchor_period")
+        self.reanchor_min = _positive(reanchor_min, "reanchor_min", allow_zero=True)
+        self.kp = _gain(kp, "kp")
+        self.kd = _gain(kd, "kd")
+        self.qd_weight = _positive(qd_weight, "qd_weight", allow_zero=True)
+        self.reentry_weight = _positive(reentry_weight, "reentry_weight", allow_zero=True)
+        self.impact_window = _positive(impact_window, "impact_window", allow_zero=True)
+        self._motions = tuple(graph.subgraphs)
+        self._motion = self._check_motion(motion if motion is not None else self._motions[0])
+        self._pending: str | None = None
+        self._schedule = self._check_schedule(schedule)
+        # graph arrays
+        E = graph.edges
+        self._X = graph.states
+        self._modes = graph.modes
+        self._kinds = graph.kinds
+        self._dst = E.dst
+        self._h = E.h
+        self._imp = E.is_impact
+        imp = E.is_impact
+        self._post_of = {int(s): int(d) for s, d in zip(E.src[imp], E.dst[imp], strict=True)}
+        # law and buffers
+        self._law = _Law(biped)
+        self._x = np.zeros(10)
+        self._q = self._x[:5]
+        self._qd = self._x[5:]
+        self._P = np.zeros((3, 4))  # rows: d^k/dτ^k of (1, τ, τ², τ³), k = 0, 1, 2
+        self._P[0, 0] = 1.0
+        self._S = np.zeros((3, 5))  # q*, q̇*, v*
+        self._e = np.zeros(5)
+        self._v = np.zeros(5)
+        self._segs: list[_Segment] = []
+        self._starts: list[float] = []
+        self._loaded: _Segment | None = None
+        self._node = -1
+        self._t0 = 0.0
+        self._t_last = math.nan
+        self._steps = 0
+        self._reanchors = 0
+        self.log: list[Decision] = []
+        self._reset_result: ResetResult | None = None
+        if x0 is not None:
+            self.reset(x0, mode0, t0)
+
+    # ------------------------------------------------------------------ validation
+    def _check_motion(self, name) -> str:
+        if not isinstance(name, str) or name not in self.graph.subgraphs:
+            raise ValueError(f"motion must be one of {list(self._motions)}, got {name!r}")
+        return name
+
+    def _check_schedule(self, schedule):
+        out = []
+        try:
+            items = list(schedule)
+        except TypeError as exc:
+            raise ValueError("schedule must be a sequence of (steps, motion)") from exc
+        for item in items:
+            try:
+                steps, name = item
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"schedule entries must be (steps, motion), got {item!r}") from exc
+            if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+                raise ValueError(f"schedule steps must be integers >= 0, got {steps!r}")
+            out.append((int(steps), self._check_motion(name)))
+        return sorted(out, key=lambda s: s[0])
+
+    # ------------------------------------------------------------------ reports
+    @property
+    def motions(self) -> tuple[str, ...]:
+        """Names of the motions (subgraphs)."""
+        return self._motions
+
+    @property
+    def motion(self) -> str:
+        """The active motion."""
+        return self._motion
+
+    @property
+    def pending_motion(self) -> str | None:
+        """A requested motion that takes effect at the next waypoint (None = none)."""
+        return self._pending
+
+    @property
+    def node(self) -> int:
+        """The node of the current edge's start (the last waypoint passed), -1 before reset."""
+        return self._node
+
+    @property
+    def edge(self) -> int:
+        """Index (into ``graph.edges``) of the current edge; -1 = none (not started)."""
+        return self._segs[-1].edge if self._segs else -1
+
+    @property
+    def target(self) -> int:
+        """Destination node of the current edge (-1 = none)."""
+        return self._segs[-1].dst if self._segs else -1
+
+    @property
+    def phase(self) -> str:
+        """'idle' (before reset), 'ready' (reset, no edge yet), 'edge' or 'late' (extrapolating)."""
+        if self._node < 0:
+            return "idle"
+        if not self._segs:
+            return "ready"
+        return "late" if self._segs[-1].late else "edge"
+
+    @property
+    def time_to_go(self) -> float:
+        """Planned arrival of the current edge minus the time of the last update [s].
+
+        Negative during a late-touchdown extension, nan before the first update.
+        """
+        if not self._segs:
+            return math.nan
+        return self._segs[-1].t1 - self._t_last
+
+    @property
+    def steps(self) -> int:
+        """Touchdowns since the last reset."""
+        return self._steps
+
+    @property
+    def reanchors(self) -> int:
+        """Re-anchorings inside edges (``law="reanchor"``) since the last reset."""
+        return self._reanchors
+
+    @property
+    def reset_result(self) -> ResetResult | None:
+        return self._reset_result
+
+    def steps_per_motion(self) -> dict[str, int]:
+        """Touchdowns per motion active at the touchdown (from :attr:`log`)."""
+        out = dict.fromkeys(self._motions, 0)
+        for d in self.log:
+            if d.event in ("impact", "reenter"):
+                out[d.motion] += 1
+        return out
+
+    def summary(self) -> dict:
+        """Counts of the log and the steps per motion (for a demo)."""
+        counts = dict.fromkeys(_EVENTS, 0)
+        for d in self.log:
+            counts[d.event] += 1
+        return {
+            "law": self.law,
+            "motion": self._motion,
+            "node": self._node,
+            "node_name": str(self.graph.names[self._node]) if self._node >= 0 else None,
+            "steps": self._steps,
+            "steps_per_motion": self.steps_per_motion(),
+            "events": counts,
+            "reanchors": self._reanchors,
+            "reset": None if self._reset_result is None else self._reset_result.distance,
+        }
+
+    # ------------------------------------------------------------------ commands
+    def set_motion(self, name: str) -> None:
+        """Request the active subgraph ``name``; it takes effect at the next waypoint.
+
+        Before the first edge after a reset the controller is at a waypoint: immediate.
+        """
+        name = self._check_motion(name)
+        if self._node >= 0 and not self._segs:
+            self._motion, self._pending = name, None
+        else:
+            self._pending = name
+
+    def distances(self, x, mode: str | None = None):
+        """Reset metric ``d(x, x_i)`` to every node (inf for other modes); also dq, dqd."""
+        x = check_vector(x, "x", 10)
+        dq = np.linalg.norm(self._X[:, :5] - x[:5], axis=1)
+        dqd = np.linalg.norm(self._X[:, 5:] - x[5:], axis=1)
+        d = dq + self.qd_weight * dqd
+        if mode is not None:
+            d = np.where(self._modes == check_mode(mode, "mode"), d, np.inf)
+        return d, dq, dqd
+
+    def _candidates(self, mode: str | None, kinds=None) -> np.ndarray:
+        sub = self.graph.subgraphs[self._motion]
+        ok = (sub.first_edge >= 0) & (self._kinds != "pre_impact")
+        if mode is not None:
+            ok &= self._modes == mode
+        if kinds is not None:
+            ok &= np.isin(self._kinds, kinds)
+        return ok
+
+    def nearest(self, x, mode: str | None = None) -> int:
+        """The candidate node nearest ``x`` by the reset metric (module docstring)."""
+        d, _, _ = self.distances(x)
+        ok = self._candidates(mode)
+        if not np.any(ok):
+            raise ValueError(
+                f"no node of mode {mode!r} has an edge in the subgraph {self._motion!r}"
+            )
+        return int(np.flatnonzero(ok)[np.argmin(d[ok])])
+
+    def reset(self, x0, mode: str | None = None, t0: float = 0.0) -> ResetResult:
+        """Put the controller on the graph at the node ``x0`` is on, or the nearest one.
+
+        Parameters
+        ----------
+        x0 : array_like (10,)
+            The measured state.
+        mode : {"L", "R"}, optional
+            The stance mode; default: the mode of the node ``x0`` is exactly on, else
+            ``Biped.mode_of(q0)`` (the lower ankle), else all modes.
+        t0 : float
+            The time of ``x0`` [s]. The first edge starts at the first update at or after t0.
+
+        Returns
+        -------
+        ResetResult
+            The node and the distance to it (the module docstring's metric).
+        """
+        x0 = check_vector(x0, "x0", 10)
+        if mode is not None:
+            mode = check_mode(mode, "mode")
+        t0 = float(t0)
+        if not math.isfinite(t0):
+            raise ValueError(f"t0 must be finite, got {t0!r}")
+        self._segs.clear()
+        self._starts.clear()
+        self._loaded = None
+        self.log = []
+        self._steps = 0
+        self._reanchors = 0
+        self._t0 = t0
+        self._t_last = math.nan
+        self._apply_schedule()
+        if self._pending is not None:
+            self._motion, self._pending = self._pending, None
+        exact = np.flatnonzero(np.all(self._X == x0, axis=1))
+        if mode is not None:
+            exact = exact[self._modes[exact] == mode]
+        usable = self._candidates(None)
+        exact = exact[usable[exact]]
+        if exact.size:
+            node = int(exact[0])
+        else:
+            if mode is None:
+                mode = self.biped.mode_of(x0[:5])
+            node = self.nearest(x0, mode)
+        d, dq, dqd = self.distances(x0)
+        self._node = node
+        res = ResetResult(
+            node=node,
+            name=str(self.graph.names[node]),
+            mode=str(self._modes[node]),
+            kind=str(self._kinds[node]),
+            distance=float(d[node]),
+            dq=float(dq[node]),
+            dqd=float(dqd[node]),
+            exact=bool(exact.size),
+            motion=self._motion,
+        )
+        self._reset_result = res
+        self.log.append(Decision(t0, "reset", self._motion, node, detail=f"d={res.distance:.3g}"))
+        return res
+
+    def _apply_schedule(self) -> None:
+        while self._schedule and self._schedule[0][0] <= self._steps:
+            _, name = self._schedule.pop(0)
+            self._pending = name
+
+    # ------------------------------------------------------------------ timeline
+    def _push(self, seg: _Segment) -> _Segment:
+        self._segs.append(seg)
+        self._starts.append(seg.t0)
+        return seg
+
+    def _t_next(self, t: float, t1: float) -> float:
+        if self.law != "reanchor":
+            return t1
+        tn = t + self.reanchor_period
+        return tn if tn <= t1 - self.reanchor_min else t1
+
+    def _start_edge(self, node: int, t: float, x: np.ndarray, t_plan: float, event: str):
+        """Start the active subgraph's edge out of ``node`` from the measured (t, x)."""
+        if self._pending is not None and self._pending != self._motion:
+            self._motion = self._pending
+            self.log.append(Decision(t, "switch", self._motion, node))
+        self._pending = None
+        sub = self.graph.subgraphs[self._motion]
+        e = int(sub.first_edge[node])
+        if e < 0 or self._imp[e]:
+            new = self.nearest(x, str(self._modes[node]))
+            self.log.append(
+                Decision(t, "dead_end", self._motion, node, detail=f"re-entry at node {new}")
+            )
+            node, e = new, int(sub.first_edge[new])
+        self._node = node
+        h = float(self._h[e])
+        dst = int(self._dst[e])
+        t1 = t_plan + h
+        detail = ""
+        if t1 - t < 0.5 * h:
+            t1 = t + h
+            detail = f"re-timed ({t - t_plan:.3g} s late)"
+        A = hermite_coefficients(x, self._X[dst], t1 - t)
+        self._push(
+            _Segment(t, t1, self._t_next(t, t1), A, x, str(self._modes[node]), e, node, dst, "edge")
+        )
+        self.log.append(Decision(t, event, self._motion, node, e, dst, h, detail))
+
+    def _advance(self, t: float, x: np.ndarray) -> None:
+        """The last segment is due (t >= t_next): re-anchor, next edge, or extension."""
+        while True:
+            seg = self._segs[-1]
+            if t < seg.t_next:
+                return
+            if seg.t_next < seg.t1:  # re-anchor inside the edge (law "reanchor")
+                A = hermite_coefficients(x, self._X[seg.dst], seg.t1 - t)
+                self._push(
+                    _Segment(
+                        t,
+                        seg.t1,
+                        self._t_next(t, seg.t1),
+                        A,
+                        x,
+                        seg.mode,
+                        seg.edge,
+                        seg.src,
+                        seg.dst,
+                        "reanchor",
+                    )
+                )
+                self._reanchors += 1
+                continue
+            node = seg.dst
+            if self._kinds[node] == "pre_impact":  # late touchdown: extrapolate the cubic
+                seg.late = True
+                seg.t_next = math.inf
+                self.log.append(
+                    Decision(
+                        t,
+                        "late",
+                        self._motion,
+                        node,
+                        seg.edge,
+                        node,
+                        detail="no touchdown at the planned time: cubic extrapolated",
+                    )
+                )
+                return
+            self._start_edge(node, t, x, seg.t1, "edge")
+
+    def _reanchor_in_place(self, seg: _Segment, x: np.ndarray) -> None:
+        """A later call at the newest segment's start time: take its (newer) state as anchor.
+
+        In continuous mode the first call at or after an edge start may be a solver stage;
+        the simulator's own call at that time (after a step, a push or a touchdown) carries the
+        accepted state.
+        """
+        A = hermite_coefficients(x, self._X[seg.dst], seg.t1 - seg.t0)
+        seg.set(A, x)
+        if self._loaded is seg:
+            self._loaded = None
+
+    def _segment_at(self, t: float) -> _Segment:
+        i = bisect.bisect_right(self._starts, t) - 1
+        return self._segs[max(i, 0)]
+
+    # ------------------------------------------------------------------ protocol
+    def update(self, t: float, x) -> np.ndarray:
+        """Input u (6,) [N m] for the measured state ``x`` (10,) at time ``t`` [s].
+
+        Returns an internal buffer that the next call overwrites (copy it to keep it).
+        """
+        x = check_vector(x, "x", 10)
+        t = float(t)
+        if self._node < 0:
+            raise RuntimeError("reset(x0, mode, t0) must be called before update")
+        if not self._segs:
+            if not t >= self._t0 - 1e-12:
+                raise ValueError(f"t = {t!r} is before the reset time t0 = {self._t0}")
+            self._start_edge(self._node, t, x, t, "start")
+        last = self._segs[-1]
+        if t >= last.t_next:
+            self._advance(t, x)
+            seg = self._segs[-1]
+        elif t > last.t0:
+            seg = last
+        elif t == last.t0:
+            seg = last
+            if not np.array_equal(x, seg.x0):
+                self._reanchor_in_place(seg, x)
+        else:
+            seg = self._segment_at(t)
+        if seg is last:
+            self._t_last = t
+        law = self._law
+        if seg is not self._loaded:
+            law.load(seg)
+            self._loaded = seg
+        tau = t - seg.t0
+        self._x[:] = x
+        if self.law != "pd":
+            return law.input(tau, self._q, self._qd)
+        P = self._P
+        P[0, 1] = tau
+        P[0, 2] = tau * tau
+        P[0, 3] = tau * tau * tau
+        P[1, 1] = 1.0
+        P[1, 2] = 2.0 * tau
+        P[1, 3] = 3.0 * tau * tau
+        P[2, 2] = 2.0
+        P[2, 3] = 6.0 * tau
+        S = self._S
+        np.dot(P, seg.A, out=S)
+        v, e = self._v, self._e
+        np.subtract(S[0], self._q, out=e)
+        np.multiply(self.kp, e, out=e)
+        np.add(S[2], e, out=v)
+        np.subtract(S[1], self._qd, out=e)
+        np.multiply(self.kd, e, out=e)
+        v += e
+        return law.input_accel(v, self._q, self._qd)
+
+    __call__ = update
+
+    def on_impact(self, t: float, x_plus, new_mode: str) -> None:
+        """Touchdown at ``t`` with post-impact state ``x_plus`` in ``new_mode`` (module doc)."""
+        x = check_vector(x_plus, "x_plus", 10).copy()
+        new_mode = check_mode(new_mode, "new_mode")
+        t = float(t)
+        if self._node < 0:
+            raise RuntimeError("reset(x0, mode, t0) must be called before on_impact")
+        # drop segments started after the touchdown (trial points beyond the event)
+        while len(self._segs) > 1 and self._segs[-1].t0 > t:
+            self._segs.pop()
+            self._starts.pop()
+        while self.log and self.log[-1].t > t:
+            self.log.pop()
+        self._loaded = None
+        seg = self._segs[-1] if self._segs else None
+        self._steps += 1
+        self._apply_schedule()
+        if self._pending is not None and self._pending != self._motion:
+            self._motion = self._pending
+            self.log.append(Decision(t, "switch", self._motion, -1))
+        self._pending = None
+        on_plan = (
+            seg is not None
+            and self._kinds[seg.dst] == "pre_impact"
+            and seg.dst in self._post_of
+            and self._modes[self._post_of[seg.dst]] == new_mode
+            and abs(t - seg.t1) <= self.impact_window
+        )
+        if on_plan:
+            node = self._post_of[seg.dst]
+            lateness = t - seg.t1
+            self.log.append(
+                Decision(t, "impact", self._motion, seg.dst, -1, node, 0.0, f"dt={lateness:+.3g}")
+            )
+        else:
+            node = self._reentry(x, new_mode)
+            where = "none" if seg is None else f"edge {seg.edge} -> {seg.dst}"
+            dt = "" if seg is None or not math.isfinite(seg.t1) else f", dt={t - seg.t1:+.3g}"
+            self.log.append(
+                Decision(
+                    t,
+                    "reenter",
+                    self._motion,
+                    -1 if seg is None else seg.dst,
+                    -1,
+                    node,
+                    0.0,
+                    f"off plan ({where}{dt})",
+                )
+            )
+        self._start_edge(node, t, x, t, "edge")
+
+    def _reentry(self, x: np.ndarray, mode: str) -> int:
+        """Best post-impact node of ``mode``: d(x, x_i) + reentry_weight (J_i - min J)."""
+        ok = self._candidates(mode, kinds=("post_impact",))
+        if not np.any(ok):
+            ok = self._candidates(mode)
+        if not np.any(ok):
+            raise ValueError(f"no node of mode {mode!r} in the subgraph {self._motion!r}")
+        idx = np.flatnonzero(ok)
+        d, _, _ = self.distances(x)
+        J = self.graph.subgraphs[self._motion].cost_to_go[idx]
+        score = d[idx] + self.reentry_weight * (J - J.min())
+        return int(idx[np.argmin(score)])
+
+    # ------------------------------------------------------------------ plan
+    def plan(self, t_final: float, node: int | None = None, t0: float | None = None):
+        """The nominal schedule: waypoints (t, node) of the active subgraph up to ``t_final``.
+
+        Follows the first edges from ``node`` (default: the current node) at ``t0`` (default:
+        the reset time), impacts taking no time; ignores pending motion requests and schedules.
+        Returns a list of (t, node, kind) with kind the node's kind.
+        """
+        node = self._node if node is None else int(node)
+        if node < 0:
+            raise RuntimeError("no node: reset first or pass node")
+        t = self._t0 if t0 is None else float(t0)
+        sub = self.graph.subgraphs[self._motion]
+        out = [(t, node, str(self._kinds[node]))]
+        while True:
+            e = int(sub.first_edge[node])
+            if e < 0:
+                break
+            t_next = t + float(self._h[e])
+            if t_next > t_final:
+                break
+            t, node = t_next, int(self._dst[e])
+            out.append((t, node, str(self._kinds[node])))
+            if len(out) > 100000:
+                break
+        return out
+
+    def breakpoints(self, t_final: float) -> tuple:
+        """Zero-impulse pushes at the planned non-impact waypoint times of :meth:`plan`.
+
+        Passing them to ``simulate(..., rate=None, disturbances=...)`` makes the simulator
+        call the controller exactly at those times with its accepted state, so that in
+        continuous mode each edge is anchored at the solver's solution at its start (not at a
+        trial point up to one solver step later).  Impact waypoints need none (``on_impact``
+        gives the exact time and state).  Valid for runs that follow the plan (no disturbance).
+        """
+        from gbmpc.simulate import Push
+
+        times = sorted(
+            {t for t, _, kind in self.plan(t_final) if kind == "regular" and t > self._t0}
+        )
+        return tuple(Push(t, 0.0) for t in times)
+
+    # ------------------------------------------------------------------ reference
+    def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The reference (q*, q̇*, v*) of the segment active at ``t`` (copies)."""
+        if not self._segs:
+            raise RuntimeError("no edge has started")
+        seg = self._segment_at(float(t))
+        tau = float(t) - seg.t0
+        p = np.array([[1.0, tau, tau**2, tau**3], [0, 1, 2 * tau, 3 * tau**2], [0, 0, 2, 6 * tau]])
+        S = p @ seg.A
+        return S[0], S[1], S[2]
+
+    def segments(self) -> list[dict]:
+        """The timeline: anchor time, planned arrival, kind, edge, src, dst, mode per segment."""
+        return [
+            dict(t0=s.t0, t1=s.t1, kind=s.kind, edge=s.edge, src=s.src, dst=s.dst, mode=s.mode)
+            for s in self._segs
+        ]
+
+
+# ============================================================================ survival sweep
+@dataclass(frozen=True)
+class Scenario:
+    """A run for :func:`survival_sweep`.
+
+    Attributes
+    ----------
+    motion : str
+        The active motion (no switching).
+    start : int or str
+        Start node (index or name); the run starts exactly on it.
+    steps : int
+        The run must complete this many touchdowns without falling to survive.
+    push_step : int
+        The push comes during this step (0 = the first edge sequence up to the first
+        touchdown, 1 = between the first and second touchdown, ...).
+    push_phase : float
+        Where in that step, as a fraction in [0, 1) of the nominal step duration.
+    push_point : str
+        Where the push acts (a :class:`gbmpc.simulate.Push` point).
+    rate : float or None
+        Control rate [Hz] (None = continuous).
+    profile : str
+        Simulator profile ("physical" or "paper").
+    mass_param : str
+        The :class:`BipedParams` field scaled by the mass error (torso by default).
+    controller : dict
+        Extra keyword arguments of :class:`GraphController`.
+    """
+
+    motion: str
+    start: int | str
+    steps: int = 4
+    push_step: int = 1
+    push_phase: float = 0.5
+    push_point: str = "torso_com"
+    rate: float | None = 1000.0
+    profile: str = "physical"
+    mass_param: str = "m_body"
+    controller: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SurvivalResult:
+    """Per law: the largest forward and backward pushes [N s] and torso mass errors survived.
+
+    ``push_forward`` / ``push_backward`` are the largest impulses (horizontal, at the scenario's
+    phase) with which the run still completes ``steps`` touchdowns, to the bisection's
+    resolution (``nan`` if the undisturbed run already fails); ``mass_up`` / ``mass_down`` the
+    largest relative mass errors (+/-) of ``mass_param`` in the simulated robot.  ``sims``: number
+    of simulations; ``nominal_steps``: touchdowns of the undisturbed run; ``detail``: per trial
+    (kind, value, survived, steps, failure).
+    """
+
+    law: str
+    push_forward: float
+    push_backward: float
+    mass_up: float
+    mass_down: float
+    nominal_survives: bool
+    nominal_steps: int
+    push_time: float
+    sims: int
+    detail: tuple = ()
+
+
+def _node_index(graph: Graph, start) -> int:
+    if isinstance(start, str):
+        hit = np.flatnonzero(graph.names == start)
+        if not hit.size:
+            raise ValueError(f"start must be a node name of the graph, got {start!r}")
+        return int(hit[0])
+    i = int(start)
+    if not 0 <= i < graph.n_nodes:
+        raise ValueError(f"start must be a node index in [0, {graph.n_nodes}), got {start!r}")
+    return i
+
+
+def run_scenario(
+    graph: Graph,
+    scenario: Scenario,
+    law: str,
+    *,
+    biped=None,
+    sim_biped=None,
+    pushes=(),
+    t_final=None,
+):
+    """Simulate ``scenario`` under ``law``; returns (Trajectory, GraphController).
+
+    ``biped`` is the controller's model, ``sim_biped`` the simulated robot (default: the same).
+    The run stops after ``scenario.steps`` touchdowns (``max_impacts``) or at ``t_final``
+    (default: ``steps`` times 3 s).
+    """
+    from gbmpc.simulate import simulate
+
+    biped = biped if biped is not None else Biped()
+    sim_biped = sim_biped if sim_biped is not None else biped
+    node = _node_index(graph, scenario.start)
+    ctl = GraphController(graph, biped, scenario.motion, law, **scenario.controller)
+    x0 = graph.states[node]
+    mode0 = str(graph.modes[node])
+    ctl.reset(x0, mode0)
+    tf = float(t_final) if t_final is not None else 3.0 * scenario.steps
+    traj = simulate(
+        sim_biped,
+        ctl,
+        x0,
+        mode0,
+        tf,
+        rate=scenario.rate,
+        disturbances=pushes,
+        profile=scenario.profile,
+        max_impacts=scenario.steps,
+    )
+    return traj, ctl
+
+
+def _survives(traj, steps: int) -> bool:
+    return (not traj.fell) and len(traj.events) >= steps
+
+
+def _bisect(ok_at, hi: float, iters: int) -> float:
+    """Largest value in [0, hi] with ok_at(value) (assumed monotone), by bisection."""
+    if ok_at(hi):
+        return hi
+    lo = 0.0
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        if ok_at(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def survival_sweep(
+    graph: Graph,
+    scenario: Scenario,
+    laws=LAWS,
+    *,
+    biped: Biped | None = None,
+    push_max: float = 40.0,
+    mass_max: float = 0.5,
+    iters: int = 5,
+    directions=("forward", "backward"),
+    mass_signs=("up", "down"),
+) -> dict[str, SurvivalResult]:
+    """Per law, the largest horizontal push and torso mass error the scenario survives.
+
+    The nominal run (no disturbance) gives the touchdown times; the push (``Push`` at
+    ``scenario.push_point``) comes at ``t_i + push_phase (t_i+1 - t_i)`` with ``t_i`` the
+    ``push_step``-th touchdown (``t_0 = 0``).  Survival = ``scenario.steps`` touchdowns without a
+    fall.  Each quantity is bisected on [0, push_max] N s or [0, mass_max] (relative mass error
+    of ``scenario.mass_param`` in the simulated robot only) with ``iters`` halvings (resolution
+    ``max / 2**iters``), assuming survival is monotone in the size of the disturbance (it need
+    not be; the trials are in ``detail``).
+
+    Returns
+    -------
+    dict law -> SurvivalResult
+    """
+    biped = biped if biped is not None else Biped()
+    for law in laws:
+        if law not in LAWS:
+            raise ValueError(f"laws must be a subset of {LAWS}, got {law!r}")
+    if not 0.0 <= scenario.push_phase < 1.0:
+        raise ValueError(f"scenario.push_phase must be in [0, 1), got {scenario.push_phase!r}")
+    out = {}
+    for law in laws:
+        out[law] = _sweep_law(
+            graph, scenario, law, biped, push_max, mass_max, iters, directions, mass_signs
+        )
+    return out
+
+
+def _sweep_law(graph, scenario, law, biped, push_max, mass_max, iters, directions, mass_signs):
+    from gbmpc.simulate import Push
+
+    trials = []
+
+    def run(kind, value, pushes=(), sim_biped=None):
+        traj, _ = run_scenario(
+            graph, scenario, law, biped=biped, sim_biped=sim_biped, pushes=pushes
+        )
+        ok = _survives(traj, scenario.steps)
+        trials.append((kind, float(value), ok, len(traj.events), traj.failure))
+        return traj, ok
+
+    nominal, nom_ok = run("nominal", 0.0)
+    times = [0.0] + [e.t for e in nominal.events]
+    i = scenario.push_step
+    if nom_ok and i + 1 < len(times):
+        t_push = times[i] + scenario.push_phase * (times[i + 1] - times[i])
+    else:
+        t_push = math.nan
+    res = {
+        "push_forward": math.nan,
+        "push_backward": math.nan,
+        "mass_up": math.nan,
+        "mass_down": math.nan,
+    }
+    if nom_ok:
+        for direction in directions:
+            sgn = 1.0 if direction == "forward" else -1.0
+            res[f"push_{direction}"] = _bisect(
+                lambda p, s=sgn, d=direction: run(
+                    f"push_{d}", p, (Push(t_push, s * p, scenario.push_point),)
+                )[1],
+                push_max,
+                iters,
+            )
+        base = biped.params
+        m0 = getattr(base, scenario.mass_param)
+        for sign in mass_signs:
+            sgn = 1.0 if sign == "up" else -1.0
+            hi = mass_max if sgn > 0 else min(mass_max, 0.9)
+            res[f"mass_{sign}"] = _bisect(
+                lambda r, s=sgn, k=sign: run(
+                    f"mass_{k}",
+                    r,
+                    sim_biped=Biped(replace(base, **{scenario.mass_param: m0 * (1.0 + s * r)})),
+                )[1],
+                hi,
+                iters,
+            )
+    return SurvivalResult(
+        law=law,
+        nominal_survives=nom_ok,
+        nominal_steps=len(nominal.events),
+        push_time=t_push,
+        sims=len(trials),
+        detail=tuple(trials),
+        **res,
+    )
