@@ -9,7 +9,11 @@ Sub-commands
     inter-waypoint transition (cubic + exact inverse dynamics, both costs), and the shipped
     gaits if present. Writes figures, a GIF and ``summary.json`` to ``--out``.
 ``gbmpc gait --gamma 6000 --profile physical --out gaits/slow.json``
-    Optimise a gait (III-D) and save it as JSON.
+    Optimise a gait (III-D) and save it as JSON (``--speed 0.6``: find the γ of that speed).
+``gbmpc build --config configs/paper.toml --out graphs/paper.npz``
+    Build the offline graph (III-E): edges, DP per motion, checks; print a summary.
+``gbmpc inspect graphs/paper.npz``
+    Load a graph (refusing a corrupted file) and print its summary and checks.
 """
 
 from __future__ import annotations
@@ -109,6 +113,80 @@ def _cmd_demo(args) -> int:
     return 0
 
 
+def _cmd_gait(args) -> int:
+    from dataclasses import replace
+
+    from tqdm import tqdm
+
+    from gbmpc import Biped
+    from gbmpc.gait import GaitDesign, gait_for_speed, optimize_gait
+
+    design = GaitDesign.from_toml(args.config) if args.config else GaitDesign()
+    over = {
+        k: getattr(args, k)
+        for k in ("gamma", "profile", "cost", "seed")
+        if getattr(args, k) is not None
+    }
+    design = replace(design, **over)
+    biped = Biped()
+    t0 = time.perf_counter()
+    if args.speed is not None:
+        gait = gait_for_speed(biped, args.speed, design)
+    else:
+        budget = design.starts * (design.restarts + 1) * (design.maxfev + 1) + 4000
+        with tqdm(total=budget, desc=f"gait γ={design.gamma:g}", unit="eval") as bar:
+            gait = optimize_gait(biped, design, progress=bar.update)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    gait.to_json(out)
+    m = gait.metrics
+    print(
+        f"wrote {out} in {time.perf_counter() - t0:.1f} s: γ = {gait.gamma:g}, "
+        f"T1 = {gait.T1:.4f} s, T = {gait.T:.4f} s, speed = {m.get('speed', float('nan')):.3f} "
+        f"m/s, step = {m.get('step_length', float('nan')):.3f} m, J_exact = "
+        f"{m.get('J_cycle_exact', float('nan')):.1f}, J_midpoint = "
+        f"{m.get('J_cycle_midpoint', float('nan')):.1f}"
+    )
+    return 0
+
+
+def _print_graph(graph, t_build=None) -> bool:
+    X = np.asarray(graph.states)
+    line = f"|X| = {len(X)}, |T| = {len(graph.T)}, |E| = {len(graph.edges)}"
+    if t_build is not None:
+        line += f", build {t_build:.2f} s"
+    print(line)
+    rep = graph.check()
+    print(rep.summary())
+    return bool(rep.ok)
+
+
+def _cmd_build(args) -> int:
+    from gbmpc.graph import GraphSpec, build_graph
+
+    spec = GraphSpec.from_toml(args.config)
+    t0 = time.perf_counter()
+    graph = build_graph(spec, workers=args.workers, cluster=args.cluster, progress=True)
+    t_build = time.perf_counter() - t0
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    graph.save(out)
+    ok = _print_graph(graph, t_build)
+    print(f"wrote {out}")
+    return 0 if ok else 1
+
+
+def _cmd_inspect(args) -> int:
+    from gbmpc.graph import Graph
+
+    graph = Graph.load(args.graph)
+    ok = _print_graph(graph)
+    if args.plot:
+        graph.plot(args.plot)
+        print(f"wrote {args.plot}")
+    return 0 if ok else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="gbmpc", description="Graph-based MPC of a planar biped")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -118,6 +196,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out", help="output folder (created)")
     p.add_argument("--no-gif", action="store_true", help="skip the GIF animation")
     p.set_defaults(func=_cmd_demo)
+    p = sub.add_parser("gait", help="optimise a gait cycle (III-D) and save it as JSON")
+    p.add_argument("--config", help="TOML gait design (configs/gait_*.toml)")
+    p.add_argument("--gamma", type=float, help="walking-distance weight γ ≥ 0")
+    p.add_argument("--speed", type=float, help="target speed [m/s]: find γ by bisection")
+    p.add_argument("--profile", choices=("physical", "paper"))
+    p.add_argument("--cost", choices=("exact", "midpoint"))
+    p.add_argument("--seed", type=int)
+    p.add_argument("--out", required=True, help="output JSON path")
+    p.set_defaults(func=_cmd_gait)
+    p = sub.add_parser("build", help="build the offline graph (III-E) from a TOML spec")
+    p.add_argument("--config", required=True, help="graph spec TOML (configs/paper.toml)")
+    p.add_argument("--out", required=True, help="output .npz path")
+    p.add_argument("--workers", type=int, default=None, help="local process pool size")
+    p.add_argument("--cluster", default=None, help="Dask scheduler address")
+    p.set_defaults(func=_cmd_build)
+    p = sub.add_parser("inspect", help="load a graph and print its checks")
+    p.add_argument("graph", help=".npz written by gbmpc build")
+    p.add_argument("--plot", help="write the Fig. 5 analogue to this PNG")
+    p.set_defaults(func=_cmd_inspect)
     return ap
 
 
