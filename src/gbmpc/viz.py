@@ -303,7 +303,13 @@ def plot_graph(graph, path=None, biped=None):
                 "",
                 xy=d[j],
                 xytext=d[node],
-                arrowprops=dict(arrowstyle="->", color=col, lw=1.0, alpha=0.7),
+                arrowprops=dict(
+                    arrowstyle="->",
+                    color=col,
+                    lw=1.0,
+                    alpha=0.7,
+                    connectionstyle=f"arc3,rad={0.06 * (k + 1)}",
+                ),
             )
             if first:
                 ax.plot([], [], color=col, label=name)
