@@ -679,21 +679,22 @@ class GraphController:
         if not self._segs:
             if not t >= self._t0 - 1e-12:
                 raise ValueError(f"t = {t!r} is before the reset time t0 = {self._t0}")
-            self._start_edge(self._node, t, x, t, "start")
+            self._start_edge(self._node, t, x, self._t0, "start")
         last = self._segs[-1]
         if t >= last.t_next:
             self._advance(t, x)
             seg = self._segs[-1]
+            self._t_last = t
         elif t > last.t0:
             seg = last
+            self._t_last = t
         elif t == last.t0:
             seg = last
+            self._t_last = t
             if not np.array_equal(x, seg.x0):
                 self._reanchor_in_place(seg, x)
         else:
             seg = self._segment_at(t)
-        if seg is last:
-            self._t_last = t
         law = self._law
         if seg is not self._loaded:
             law.load(seg)
@@ -819,6 +820,8 @@ class GraphController:
     def breakpoints(self, t_final: float) -> tuple:
         """Zero-impulse pushes at the planned non-impact waypoint times of :meth:`plan`.
 
+        (With ``law="reanchor"`` also at the planned re-anchoring instants.)
+
         Passing them to ``simulate(..., rate=None, disturbances=...)`` makes the simulator
         call the controller exactly at those times with its accepted state, so that in
         continuous mode each edge is anchored at the solver's solution at its start (not at a
@@ -827,10 +830,19 @@ class GraphController:
         """
         from gbmpc.simulate import Push
 
-        times = sorted(
-            {t for t, _, kind in self.plan(t_final) if kind == "regular" and t > self._t0}
-        )
-        return tuple(Push(t, 0.0) for t in times)
+        plan = self.plan(t_final)
+        times = {t for t, _, kind in plan if kind == "regular" and t > self._t0}
+        if self.law == "reanchor":  # and the re-anchoring instants inside every edge
+            for (t, _, kind), (t1, _, _) in zip(plan[:-1], plan[1:], strict=True):
+                if kind == "pre_impact":
+                    continue
+                while True:
+                    tn = self._t_next(t, t1)
+                    if tn >= t1:
+                        break
+                    times.add(tn)
+                    t = tn
+        return tuple(Push(t, 0.0) for t in sorted(times) if t < t_final)
 
     # ------------------------------------------------------------------ reference
     def reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
