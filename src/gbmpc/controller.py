@@ -435,7 +435,7 @@ class GraphController:
         return self._reset_result
 
     def steps_per_motion(self) -> dict[str, int]:
-        """Touchdowns per motion active at the touchdown (from :attr:`log`)."""
+        """Steps (touchdowns) per motion under which the step was taken (from :attr:`log`)."""
         out = dict.fromkeys(self._motions, 0)
         for d in self.log:
             if d.event in ("impact", "reenter"):
@@ -740,11 +740,12 @@ class GraphController:
             self.log.pop()
         self._loaded = None
         seg = self._segs[-1] if self._segs else None
+        step_motion = self._motion  # the step that ends here was taken under this motion
         self._steps += 1
         self._apply_schedule()
-        if self._pending is not None and self._pending != self._motion:
+        switch = self._pending is not None and self._pending != self._motion
+        if switch:  # the touchdown is a waypoint: a requested motion takes effect here
             self._motion = self._pending
-            self.log.append(Decision(t, "switch", self._motion, -1))
         self._pending = None
         on_plan = (
             seg is not None
@@ -755,26 +756,19 @@ class GraphController:
         )
         if on_plan:
             node = self._post_of[seg.dst]
-            lateness = t - seg.t1
-            self.log.append(
-                Decision(t, "impact", self._motion, seg.dst, -1, node, 0.0, f"dt={lateness:+.3g}")
+            dec = Decision(
+                t, "impact", step_motion, seg.dst, -1, node, 0.0, f"dt={t - seg.t1:+.3g}"
             )
         else:
             node = self._reentry(x, new_mode)
             where = "none" if seg is None else f"edge {seg.edge} -> {seg.dst}"
             dt = "" if seg is None or not math.isfinite(seg.t1) else f", dt={t - seg.t1:+.3g}"
-            self.log.append(
-                Decision(
-                    t,
-                    "reenter",
-                    self._motion,
-                    -1 if seg is None else seg.dst,
-                    -1,
-                    node,
-                    0.0,
-                    f"off plan ({where}{dt})",
-                )
-            )
+            src = -1 if seg is None else seg.dst
+            detail = f"off plan ({where}{dt}); re-entry in {self._motion!r}"
+            dec = Decision(t, "reenter", step_motion, src, -1, node, 0.0, detail)
+        self.log.append(dec)
+        if switch:
+            self.log.append(Decision(t, "switch", self._motion, node))
         self._start_edge(node, t, x, t, "edge")
 
     def _reentry(self, x: np.ndarray, mode: str) -> int:
