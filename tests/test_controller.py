@@ -430,3 +430,16 @@ def test_survival_sweep_smoke(graph):
     assert r.nominal_survives and r.nominal_steps == 2
     assert 0.0 <= r.push_forward <= 20.0 and 0.0 <= r.mass_up <= 0.2
     assert r.sims == len(r.detail) >= 3
+
+
+def test_reanchor_late_call_goes_to_the_next_edge(graph):
+    """law="reanchor": a first call after the whole edge starts the next edge (no h <= 0)."""
+    a = node(graph, "slow.a")
+    ctl = GraphController(graph, BIPED, "slow", "reanchor", reanchor_period=0.02)
+    ctl.reset(graph.states[a], "L")
+    ctl.update(0.0, graph.states[a])
+    h = graph.edges.h[ctl.edge]
+    ctl.update(0.1, graph.states[a])
+    assert ctl.reanchors == 1 and ctl.target == node(graph, "slow.b")
+    ctl.update(h, graph.states[node(graph, "slow.b")])
+    assert ctl.node == node(graph, "slow.b") and ctl.reanchors == 1

@@ -614,6 +614,9 @@ class GraphController:
             seg = self._segs[-1]
             if t < seg.t_next:
                 return
+            if seg.t_next < seg.t1 and t > seg.t1 - self.reanchor_min:
+                seg.t_next = seg.t1  # too close to the arrival to re-anchor (a late call)
+                continue
             if seg.t_next < seg.t1:  # re-anchor inside the edge (law "reanchor")
                 A = hermite_coefficients(x, self._X[seg.dst], seg.t1 - t)
                 self._push(

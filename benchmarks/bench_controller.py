@@ -1,0 +1,234 @@
+"""Benchmark of the real-time graph controller: µs per update, tracking, survival per law.
+
+Writes ``benchmarks/results/controller.json``.  Run:
+``.venv/bin/python benchmarks/bench_controller.py`` (``--quick``: fewer calls, no sweep;
+``--sweep``: also the push / mass-error survival sweep, a few minutes).
+
+Graph: the shipped physical-profile gaits (gaits/slow.json, gaits/fast.json) and the
+stand-still waypoint, N = 100, exact cost (as in tests/test_controller.py).
+
+* ``update``: per-call wall time (perf_counter_ns around each call) within one edge, on states
+  of a recorded run (ZOH 1 kHz); median and p99 [µs]; plus the cost of an edge change.
+* ``tracking``: waypoint errors in continuous simulation (rtol = atol = 1e-12, breakpoints at
+  the waypoint times) and at 1 kHz ZOH (max |x − x_node| at the touchdowns, physical profile).
+* ``mass_error``: torso mass +10 % in the simulated robot only (paper and physical profile):
+  survival and steps per law.
+* ``sweep`` (with --sweep): :func:`gbmpc.controller.survival_sweep` per law.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from gbmpc import __version__
+from gbmpc.controller import LAWS, GraphController, Scenario, survival_sweep
+from gbmpc.model import Biped, BipedParams
+from gbmpc.simulate import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = Path(__file__).parent / "results" / "controller.json"
+
+
+def build(biped):
+    from gbmpc.gait import stand_still
+    from gbmpc.graph import GraphSpec, build_graph
+
+    st = stand_still(biped)
+    spec = GraphSpec.from_dict(
+        {
+            "motions": [
+                {"name": "stand", "gamma": 0.0, "stand_still": [float(v) for v in st.x("a")[:5]]},
+                {"name": "slow", "gamma": 6000.0, "gait": "slow.json"},
+                {"name": "fast", "gamma": 12000.0, "gait": "fast.json"},
+            ],
+            "N": 100,
+            "profile": "physical",
+            "cost": "exact",
+            "mu": 0.8,
+            "stand_still_h": 0.5,
+        },
+        base_dir=ROOT / "gaits",
+    )
+    return build_graph(spec, biped)
+
+
+def node(graph, name):
+    return int(np.flatnonzero(graph.names == name)[0])
+
+
+def bench_update(graph, biped, law, calls):
+    a = node(graph, "slow.a")
+    # states of a recorded run along the first edge
+    ctl = GraphController(graph, biped, "slow", law)
+    ctl.reset(graph.states[a], "L")
+    tr = simulate(biped, ctl, graph.states[a], "L", 0.8, rate=1000.0, profile="paper")
+    X = np.ascontiguousarray(tr.x)
+    T = tr.t
+    ctl = GraphController(graph, biped, "slow", law)
+    ctl.reset(graph.states[a], "L")
+    ctl.update(0.0, X[0].copy())
+    xs = [X[i % len(X)].copy() for i in range(calls)]
+    ts = [float(T[i % len(T)]) * 0.999 + 1e-6 for i in range(calls)]
+    ts.sort()
+    for i in range(200):  # warm-up
+        ctl.update(ts[i], xs[i])
+    dt = np.empty(calls)
+    pc = time.perf_counter_ns
+    upd = ctl.update
+    for i in range(calls):
+        t0 = pc()
+        upd(ts[i], xs[i])
+        dt[i] = pc() - t0
+    us = dt / 1e3
+    # edge change (advance to the next edge): fresh controllers
+    chg = []
+    for _ in range(50):
+        c = GraphController(graph, biped, "slow", law)
+        c.reset(graph.states[a], "L")
+        c.update(0.0, graph.states[a])
+        h = graph.edges.h[c.edge]
+        t0 = pc()
+        c.update(h, graph.states[node(graph, "slow.b")])
+        chg.append((pc() - t0) / 1e3)
+    return {
+        "calls": calls,
+        "median_us": float(np.median(us)),
+        "p99_us": float(np.percentile(us, 99)),
+        "mean_us": float(us.mean()),
+        "edge_change_median_us": float(np.median(chg)),
+    }
+
+
+def tracking(graph, biped, law):
+    a = node(graph, "slow.a")
+    ctl = GraphController(graph, biped, "slow", law)
+    ctl.reset(graph.states[a], "L")
+    plan = ctl.plan(2.2)
+    t_final = plan[-1][0] + 0.01
+    tr = simulate(
+        biped,
+        ctl,
+        graph.states[a],
+        "L",
+        t_final,
+        rate=None,
+        rtol=1e-12,
+        atol=1e-12,
+        disturbances=ctl.breakpoints(t_final),
+    )
+    errs = []
+    for t, n, kind in plan[1:]:
+        if kind == "regular":
+            i = np.flatnonzero(np.abs(tr.t - t) <= 1e-12)[0]
+            errs.append(np.abs(tr.x[i] - graph.states[n]).max())
+        elif kind == "pre_impact":
+            ev = min(tr.events, key=lambda e, t=t: abs(e.t - t))
+            errs.append(np.abs(np.r_[ev.q, ev.qd_minus] - graph.states[n]).max())
+    out = {"continuous_max_waypoint_error": float(max(errs)), "continuous_steps": len(tr.events)}
+    # ZOH 1 kHz, physical profile, 4 s
+    ctl = GraphController(graph, biped, "slow", law)
+    ctl.reset(graph.states[a], "L")
+    tr = simulate(biped, ctl, graph.states[a], "L", 4.0, rate=1000.0, profile="physical")
+    zerr, tdt = [], []
+    for d, ev in zip(
+        [d for d in ctl.log if d.event in ("impact", "reenter")], tr.events, strict=False
+    ):
+        if d.node in (node(graph, "slow.c"), node(graph, "slow.f")):
+            zerr.append(np.abs(np.r_[ev.q, ev.qd_minus] - graph.states[d.node]).max())
+            tdt.append(
+                float(d.detail.split("dt=")[1].split()[0].rstrip(")"))
+                if "dt=" in d.detail
+                else np.nan
+            )
+    out.update(
+        zoh_1khz_fell=bool(tr.fell),
+        zoh_1khz_failure=tr.failure_detail,
+        zoh_1khz_steps=len(tr.events),
+        zoh_1khz_max_touchdown_state_error=float(max(zerr)) if zerr else None,
+        zoh_1khz_touchdown_time_offsets_s=tdt,
+    )
+    return out
+
+
+def mass_error(graph, biped, law, factor=1.1):
+    out = {}
+    real = Biped(BipedParams(m_body=factor * biped.params.m_body))
+    for motion, start in (("slow", "slow.a"), ("fast", "fast.a")):
+        for profile in ("paper", "physical"):
+            ctl = GraphController(graph, biped, motion, law)
+            i = node(graph, start)
+            ctl.reset(graph.states[i], "L")
+            tr = simulate(real, ctl, graph.states[i], "L", 5.0, rate=1000.0, profile=profile)
+            ev = [d.event for d in ctl.log]
+            out[f"{motion}/{profile}"] = {
+                "survived_5s": not tr.fell,
+                "failure": tr.failure_detail,
+                "fail_time": tr.fail_time,
+                "steps": len(tr.events),
+                "early_reentries": ev.count("reenter"),
+                "late": ev.count("late"),
+                "impulse_y_min": float(min(e.impulse[1] for e in tr.events)) if tr.events else None,
+            }
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--sweep", action="store_true")
+    args = ap.parse_args()
+    biped = Biped()
+    graph = build(biped)
+    calls = 3000 if args.quick else 20000
+    res = {
+        "version": __version__,
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+        "load": os.getloadavg()[0],
+        "graph": {"nodes": graph.n_nodes, "edges": len(graph.edges)},
+        "laws": {},
+    }
+    for law in LAWS:
+        t0 = time.perf_counter()
+        r = {"update": bench_update(graph, biped, law, calls)}
+        r["tracking"] = tracking(graph, biped, law)
+        if not args.quick:
+            r["mass_error_+10%"] = mass_error(graph, biped, law)
+        r["wall_s"] = time.perf_counter() - t0
+        res["laws"][law] = r
+        u = r["update"]
+        print(
+            f"{law:9s} update median {u['median_us']:.1f} µs p99 {u['p99_us']:.1f} µs; "
+            f"waypoint err {r['tracking']['continuous_max_waypoint_error']:.2e}"
+        )
+    if args.sweep:
+        sc = Scenario(
+            motion="slow", start="slow.a", steps=4, push_step=1, push_phase=0.5, profile="paper"
+        )
+        t0 = time.perf_counter()
+        sw = survival_sweep(graph, sc, LAWS, biped=biped, push_max=40.0, mass_max=0.5, iters=5)
+        res["sweep"] = {
+            "scenario": asdict(sc),
+            "wall_s": time.perf_counter() - t0,
+            "results": {
+                k: {**asdict(v), "detail": [list(d) for d in v.detail]} for k, v in sw.items()
+            },
+        }
+        for k, v in sw.items():
+            print(k, v.push_forward, v.push_backward, v.mass_up, v.mass_down, v.sims)
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    OUT.write_text(json.dumps(res, indent=1, default=float))
+    print("wrote", OUT)
+
+
+if __name__ == "__main__":
+    main()
