@@ -35,12 +35,19 @@ def _budget(design):
     return starts * (design.restarts + 1) * (design.maxfev + 1) + 4000
 
 
-def run_one(biped, design, desc, initial=None, strict=True):
+def run_one(biped, design, desc, initial=None, strict=True, include_guess=True):
     from gbmpc.gait import optimize_gait
 
     bar = _bar(_budget(design), desc)
     try:
-        g = optimize_gait(biped, design, initial=initial, progress=bar.update, strict=strict)
+        g = optimize_gait(
+            biped,
+            design,
+            initial=initial,
+            progress=bar.update,
+            strict=strict,
+            include_guess=include_guess,
+        )
     finally:
         bar.close()
     return g
@@ -73,21 +80,44 @@ def optimise_profile(biped, profile, outdir, continuation=True):
         walls[name] = time.perf_counter() - t0
         print(summarise(name, gaits[name]), flush=True)
     if continuation:
-        for name, other in (("slow", "fast"), ("fast", "slow")):
-            d = replace(designs[name], starts=1)
+        # continuation in gamma: a ladder from each gait to the other's gamma
+        ladders = {
+            "fast": ("slow", (8000.0, 10000.0, 12000.0)),
+            "slow": ("fast", (10000.0, 8000.0, 6000.0)),
+        }
+        for name, (other, steps) in ladders.items():
+            g = gaits[other]
             t0 = time.perf_counter()
-            try:
-                g = run_one(
-                    biped, d, f"{profile}:{name}<-{other}", initial=gaits[other], strict=strict
-                )
-            except RuntimeError as exc:
-                print(f"continuation {name} <- {other} failed: {exc}")
-                continue
+            for gm in steps:
+                last = gm == steps[-1]
+                d = replace(designs[name], gamma=gm, starts=1)
+                if not last:
+                    d = replace(d, restarts=1, maxfev=3000)
+                try:
+                    g = run_one(
+                        biped,
+                        d,
+                        f"{profile}:{other}->{gm:g}",
+                        initial=g,
+                        strict=strict,
+                        include_guess=False,
+                    )
+                except RuntimeError as exc:
+                    print(f"continuation {other} -> {gm:g} failed: {exc}")
+                    g = None
+                    break
             walls[name] += time.perf_counter() - t0
+            if g is None:
+                continue
             own = cycle_cost(biped, gaits[name], gaits[name].gamma)
             new = cycle_cost(biped, g, gaits[name].gamma)
-            print(f"continuation {name} <- {other}: J {own:.2f} -> {new:.2f}", flush=True)
-            if new < own:
+            ok = g.metrics["feasible"] or not gaits[name].metrics["feasible"]
+            print(
+                f"continuation {other} -> {name}: J {own:.2f} -> {new:.2f} "
+                f"(feasible {g.metrics['feasible']})",
+                flush=True,
+            )
+            if new < own and ok:
                 g.metrics["continuation_from"] = other
                 gaits[name] = g
     rep = consistency_check(biped, [gaits["slow"], gaits["fast"]], repair=True, strict=strict)
@@ -144,6 +174,27 @@ def sweep(biped, out, gammas=(2000, 4000, 6000, 8000, 10000, 12000, 14000, 16000
     return 0
 
 
+def refresh(biped, outdir):
+    """Recompute the metrics of every walking gait in ``outdir``, keeping optimiser records."""
+    from gbmpc.gait import Gait, evaluate_gait
+
+    keep = ("optimiser", "continuation_from", "consistency_ok", "wall_time_total")
+    for path in sorted(outdir.glob("*.json")):
+        try:
+            g = Gait.from_json(str(path))
+        except (ValueError, KeyError):
+            continue
+        if g.kind != "walk":
+            continue
+        kept = {k: g.metrics[k] for k in keep if k in g.metrics}
+        g.metrics = {}
+        evaluate_gait(biped, g)
+        g.metrics.update(kept)
+        g.to_json(path)
+        print("refreshed", path, "|", summarise(path.stem, g))
+    return 0
+
+
 def main(argv=None) -> int:
     from gbmpc.gait import GaitDesign, stand_still
     from gbmpc.model import Biped
@@ -161,8 +212,15 @@ def main(argv=None) -> int:
         action="store_true",
         help="gamma sweep 2000..20000 (continuation from gaits/slow.json)",
     )
+    ap.add_argument(
+        "--refresh",
+        action="store_true",
+        help="recompute the metrics of the gaits in --out-dir (no optimisation)",
+    )
     a = ap.parse_args(argv)
     biped = Biped()
+    if a.refresh:
+        return refresh(biped, Path(a.out_dir))
     if a.sweep:
         return sweep(biped, Path(a.out or ROOT / "gaits" / "sweep_physical.json"))
     if a.gamma is not None or a.speed is not None:

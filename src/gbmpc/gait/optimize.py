@@ -91,7 +91,12 @@ def _score(problem, z):
 
 
 def optimize_gait(
-    biped, design: GaitDesign | None = None, initial=None, progress=None, strict: bool = True
+    biped,
+    design: GaitDesign | None = None,
+    initial=None,
+    progress=None,
+    strict: bool = True,
+    include_guess: bool = True,
 ) -> Gait:
     """Optimise the gait cycle of III-D for ``design`` (multi-start NM, then SLSQP).
 
@@ -105,6 +110,9 @@ def optimize_gait(
         Called with the number of new evaluations (e.g. a tqdm ``update``).
     strict : bool
         Raise :class:`InfeasibleGaitError` when the best gait violates a constraint.
+    include_guess : bool
+        Also start from the built-in guess when warm starts are given (default True); the
+        perturbed starts are drawn around the last start.
 
     Returns
     -------
@@ -120,8 +128,10 @@ def optimize_gait(
     for k, g in enumerate(inits):
         zz = g.z(biped) if isinstance(g, Gait) else np.asarray(g, dtype=float)
         starts.insert(0, (f"warm{k}", zz))
+    if inits and not include_guess:
+        starts = starts[:-1]
     base = starts[-1][1]
-    for k in range(len(starts), design.starts + len(inits)):
+    for k in range(len(starts), design.starts + (len(inits) if include_guess else 0)):
         zz = base + rng.normal(size=NZ) * scale * 0.5
         zz[19] = np.clip(zz[19], *design.T1_bounds)
         zz[20] = max(zz[20], zz[19] + design.h_min)
@@ -182,10 +192,12 @@ def optimize_gait(
     cands.sort(key=lambda c: (c[1] < 0.0, c[0]))
     gait = None
     chosen = cands[0][3]
+    tried = []
     for _J, _c, z_c, stage in cands:
         chosen = stage
         gait = gait_from_z(biped, z_c, design)
         evaluate_gait(biped, gait, design)
+        tried.append((gait, stage))
         if gait.metrics["feasible"]:
             break
         if stage != "slsqp":
@@ -222,6 +234,10 @@ def optimize_gait(
             chosen = "slsqp-tightened"
             refined_ok = bool(r.success)
             break
+    if not gait.metrics["feasible"]:
+        # nothing passes the dense re-check: report the best-ranked candidate (grid feasible
+        # first, then the objective); strict mode raises below
+        gait, chosen = tried[0]
     wall = time.perf_counter() - t_start
     gait.history = history
     m = gait.metrics
