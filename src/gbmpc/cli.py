@@ -4,10 +4,10 @@ Sub-commands
 ------------
 ``gbmpc info``
     Robot parameters, package versions.
-``gbmpc demo --out out/``
-    End-to-end demonstration of what exists: a zero-torque fall in the hybrid simulator, one
-    inter-waypoint transition (cubic + exact inverse dynamics, both costs), and the shipped
-    gaits if present. Writes figures, a GIF and ``summary.json`` to ``--out``.
+``gbmpc demo --graph graphs/paper.npz --out out/``
+    The paper's run (IV): build the graph if missing, simulate stand → slow → fast → slow →
+    stand (three steps each), write Fig. 4–7 analogues, joint plots, ``walk.gif`` and
+    ``summary.json`` to ``--out``.
 ``gbmpc gait --gamma 6000 --profile physical --out gaits/slow.json``
     Optimise a gait (III-D) and save it as JSON (``--speed 0.6``: find the γ of that speed).
 ``gbmpc build --config configs/paper.toml --out graphs/paper.npz``
@@ -69,48 +69,60 @@ def _transition_demo(biped, out: Path) -> dict:
     }
 
 
-def _fall_demo(biped, out: Path, gif: bool) -> dict:
-    from gbmpc import simulate
+def _paper_graph(path: Path, config: Path):
+    """Load the graph at ``path``; build it from ``config`` first if it is missing."""
+    from gbmpc.graph import Graph, GraphSpec, build_graph
 
-    q0 = np.array([0.15, 0.10, 0.40, 0.10, 0.70])  # leaning forward on the left leg
-    x0 = np.concatenate([q0, np.zeros(5)])
-
-    def zero_torque(t, x, mode):
-        return np.zeros(6)
-
-    traj = simulate.simulate(biped, zero_torque, x0, "L", 3.0, rate=None, profile="paper")
-    traj.plot(out / "fall.png")
-    if gif:
-        traj.animate(out / "fall.gif")
-    e = traj.energy
-    return {
-        "fell": bool(traj.fell),
-        "failure": traj.failure,
-        "fail_time_s": None if traj.fail_time is None else float(traj.fail_time),
-        "energy_drift_rel": float(np.max(np.abs(e - e[0])) / max(1.0, abs(e[0]))),
-        "impacts": int(traj.steps),
-        "figure": "fall.png",
-    }
+    if path.exists():
+        return Graph.load(path)
+    print(f"      building {path} from {config}")
+    graph = build_graph(GraphSpec.from_toml(config), progress=True)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    graph.save(path)
+    return graph
 
 
 def _cmd_demo(args) -> int:
     from gbmpc import Biped
+    from gbmpc.scenario import PaperScenario, run_paper_scenario
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     biped = Biped()
     t0 = time.perf_counter()
-    summary: dict = {"schema": "gbmpc.demo/0"}
-    print("[1/2] one inter-waypoint transition (cubic + exact inverse dynamics)")
-    summary["transition"] = _transition_demo(biped, out)
-    print("      ", json.dumps(summary["transition"]))
-    print("[2/2] zero-torque fall in the hybrid simulator")
-    summary["fall"] = _fall_demo(biped, out, gif=not args.no_gif)
-    print("      ", json.dumps(summary["fall"]))
+    print("[1/3] the paper's graph (stand still, slow γ = 6000, fast γ = 12000; N = 100)")
+    graph = _paper_graph(Path(args.graph), Path(args.config))
+    print(graph.check().summary())
+    print(
+        f"[2/3] the paper's run ({args.law} law, {args.rate:g} Hz): stand → slow → fast → "
+        "slow → stand, three steps each"
+    )
+    sc = PaperScenario(law=args.law, rate=args.rate if args.rate > 0 else None)
+    res = run_paper_scenario(graph, sc, biped=biped)
+    summary = res.summary()
+    print("[3/3] figures, animation and summary")
+    summary["files"] = res.figures(out, gif=not args.no_gif)
+    summary["transition_example"] = _transition_demo(biped, out)
     summary["wall_time_s"] = time.perf_counter() - t0
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    run = summary["run"]
+    print(
+        f"      {'FELL (' + str(run['failure']) + ')' if run['fell'] else 'walked'}: "
+        f"{run['steps']} steps, {run['distance_m']:.2f} m in {run['duration_s']:.1f} s"
+    )
+    for ph in summary["phases"]:
+        print(
+            f"      {ph['motion']:6s} steps {ph['steps']:2d}  {ph['duration_s']:5.2f} s  "
+            f"{ph['mean_speed_mps']:.3f} m/s  step {ph['step_length_m']:.3f} m"
+        )
+    c = summary["controller"]
+    print(
+        f"      controller update: median {c['update_us_median']:.1f} µs, "
+        f"p99 {c['update_us_p99']:.1f} µs; waypoint decision median "
+        f"{c['decision_us_median']:.1f} µs"
+    )
     print(f"wrote {out}/summary.json and figures in {summary['wall_time_s']:.1f} s")
-    return 0
+    return 3 if (run["fell"] and args.strict) else 0
 
 
 def _cmd_gait(args) -> int:
@@ -195,6 +207,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="end-to-end demonstration; writes figures and a summary")
     p.add_argument("--out", default="out", help="output folder (created)")
     p.add_argument("--no-gif", action="store_true", help="skip the GIF animation")
+    p.add_argument("--graph", default="graphs/paper.npz", help="graph file (built if missing)")
+    p.add_argument("--strict", action="store_true", help="exit with status 3 if the robot falls")
+    p.add_argument("--config", default="configs/paper.toml", help="graph spec to build from")
+    p.add_argument("--law", default="paper", choices=("paper", "reanchor", "pd"))
+    p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]; 0 = continuous")
     p.set_defaults(func=_cmd_demo)
     p = sub.add_parser("gait", help="optimise a gait cycle (III-D) and save it as JSON")
     p.add_argument("--config", help="TOML gait design (configs/gait_*.toml)")

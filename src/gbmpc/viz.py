@@ -20,6 +20,7 @@ __all__ = [
     "plot_gait",
     "plot_graph",
     "plot_waypoints",
+    "plot_phase_portrait",
 ]
 
 MOTION_COLOURS = ("tab:gray", "tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange")
@@ -319,5 +320,45 @@ def plot_graph(graph, path=None, biped=None):
     ax.grid(alpha=0.3)
     ax.legend()
     ax.set_title("Subgraphs (Fig. 5 analogue)")
+    fig.tight_layout()
+    return _finish(fig, path)
+
+
+def plot_phase_portrait(biped, traj, path=None, motions=None, title=None):
+    """Fig. 7 analogue: x and y of the left-ankle → right-ankle vector against kinetic energy.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A simulated run (``x`` (n, 10), ``mode`` (n,)).
+    motions : array of str (n,), optional
+        Motion in effect at each sample (colours).
+    """
+    plt = _plt()
+    q, qd = traj.x[:, :5], traj.x[:, 5:]
+    p_l, p_r = biped.ankle_positions(q)
+    d = p_r - p_l
+    ke = np.array(
+        [biped.kinetic_energy(qi, qdi, m) for qi, qdi, m in zip(q, qd, traj.mode, strict=True)]
+    )
+    fig = plt.figure(figsize=(8, 6))
+    ax = fig.add_subplot(projection="3d")
+    if motions is None:
+        ax.plot(d[:, 0], d[:, 1], ke, color="k", lw=1)
+    else:
+        colours = _motion_colour(motions)
+        start = 0
+        for i in range(1, len(motions) + 1):
+            if i == len(motions) or motions[i] != motions[start]:
+                sl = slice(start, min(i + 1, len(motions)))
+                ax.plot(d[sl, 0], d[sl, 1], ke[sl], color=colours[motions[start]], lw=1.2)
+                start = i
+        for name, col in colours.items():
+            ax.plot([], [], [], color=col, label=name)
+        ax.legend(loc="upper left")
+    ax.set_xlabel("x: left → right ankle [m]")
+    ax.set_ylabel("y: left → right ankle [m]")
+    ax.set_zlabel("kinetic energy [J]")
+    ax.set_title(title or "Fig. 7 analogue: phase portrait")
     fig.tight_layout()
     return _finish(fig, path)
