@@ -75,9 +75,10 @@ def bench_update(graph, biped, law, calls):
     ctl = GraphController(graph, biped, "slow", law)
     ctl.reset(graph.states[a], "L")
     ctl.update(0.0, X[0].copy())
-    xs = [X[i % len(X)].copy() for i in range(calls)]
-    ts = [float(T[i % len(T)]) * 0.999 + 1e-6 for i in range(calls)]
-    ts.sort()
+    # distinct, increasing times along the edge; the recorded state nearest each time
+    ts = np.linspace(1e-4, 0.999 * T[-1], calls).tolist()
+    idx = np.searchsorted(T, ts).clip(0, len(T) - 1)
+    xs = [X[i].copy() for i in idx]
     for i in range(200):  # warm-up
         ctl.update(ts[i], xs[i])
     dt = np.empty(calls)

@@ -66,9 +66,15 @@ Continuous control (``simulate(..., rate=None)``) evaluates the controller at so
 then at the recorded samples (back in time).  The controller keeps its timeline of segments
 (each: anchor time, cubic coefficients, mode): a call at an earlier time uses the segment that
 was active then, so between touchdowns the input is a function of ``(t, x)`` only; an edge (or a
-re-anchor) starts at the first call at or after its planned time, whose state may be a solver's
-trial state (accurate to the solver's tolerance).  ``on_impact`` drops the segments that
-started after the touchdown (started at trial points beyond it).
+re-anchor) starts at the first call at or after its planned time, which may be a solver stage up
+to one solver step late (tens of ms on these smooth dynamics) with a stage state of low order.
+A later call at exactly the segment's start time re-takes the anchor from its state, so
+:meth:`GraphController.breakpoints` (zero-impulse pushes at the planned waypoint times, at
+which the simulator calls the controller with its accepted state) makes continuous runs anchor
+exactly; without them a continuous run is only an approximation of the sampled law.  With a
+control rate (ZOH) the controller is called once per sample, in order, and none of this
+arises.  ``on_impact`` drops the segments that started after the touchdown (at trial points
+beyond it).
 
 Hot path: ``update`` within an edge does one cubic evaluation and one Pinocchio RNEA with
 preallocated buffers and returns an internal (6,) buffer that the next call overwrites; starting
