@@ -254,7 +254,7 @@ class NMPCOptions:
     jit: bool = False
     jit_flags: str = "-O1"
     solver: str = "ipopt"
-    apply: str = "u"
+    apply: str = "id"
     max_iter: int = 100
     tol: float = 1e-6
 
@@ -611,7 +611,11 @@ class NMPCProblem:
         # The MX graph (one interval function called N times) is expanded to SX: the fastest
         # for CasADi's virtual machine, and for the generated C (measured: the MX graph's
         # Hessian costs ~3x more, compiled or not).
-        s_opts: dict = {"print_time": False, "error_on_fail": False, "expand": True}
+        s_opts: dict = {
+            "print_time": False,
+            "error_on_fail": False,
+            "expand": not opt.jit,  # a compiled library is loaded as is
+        }
         if opt.solver == "ipopt":
             s_opts["ipopt"] = {
                 "print_level": 0,
@@ -867,6 +871,8 @@ class NMPCController:
         self._dt = 1.0
         self._t_plan = 0.0
         self._next_solve = -np.inf
+        self._last_ok = False
+        self.fallbacks = 0
         self.solves: list[dict] = []
 
     def on_impact(self, t: float, x_plus, new_mode: str) -> None:
@@ -877,6 +883,7 @@ class NMPCController:
             self._raw[id(self.walk)] = self.walk.shift(self._raw[id(self.walk)])
         if self.stopping:
             self.standing, self.stopping = True, False
+        self._last_ok = False  # the old plan is in the old stance frame: never fall back to it
         self._next_solve = -np.inf
 
     def update(self, t: float, x) -> np.ndarray:
@@ -953,7 +960,8 @@ class NMPCController:
                 s0=s0,
                 weights=wts,
             )
-        if np.all(np.isfinite(raw["x"])):
+        keep_old = not res.success and self._plan is not None and self._last_ok
+        if np.all(np.isfinite(raw["x"])) and not keep_old:
             self._raw[id(pr)] = raw
         self.solves.append(
             {
@@ -965,11 +973,16 @@ class NMPCController:
                 "problem": "hold" if pr is self._hold else "walk",
             }
         )
+        self._next_solve = t + opt.period
+        if keep_old:
+            # A failed solve is not applied: the previous plan goes on (held at its end).
+            self.fallbacks += 1
+            return
+        self._last_ok = res.success
         self._plan = res.u
         self._qd_points = res.qd_points
         self._dt = res.dt
         self._t_plan = t
-        self._next_solve = t + opt.period
 
     def _rest_guess(self, pr: NMPCProblem, m: Motion) -> np.ndarray:
         w = np.zeros(pr.n_w)
@@ -991,6 +1004,7 @@ class NMPCController:
             "max_us": float(wt.max()),
             "mean_iterations": float(np.mean([s["iterations"] for s in self.solves])),
             "failures": int(sum(not s["success"] for s in self.solves)),
+            "fallbacks": int(self.fallbacks),
         }
 
 
