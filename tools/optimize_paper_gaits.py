@@ -195,6 +195,63 @@ def refresh(biped, outdir):
     return 0
 
 
+def figures(biped, gaitdir, outdir):
+    """The gamma-sweep figure and the Fig. 4 analogue (waypoints on the ankle-to-ankle vector)."""
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from gbmpc.gait import Gait
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    sw = gaitdir / "sweep_physical.json"
+    if sw.exists():
+        rows = json.loads(sw.read_text())["rows"]
+        gm = [r["gamma"] for r in rows]
+        fig, ax = plt.subplots(1, 3, figsize=(12, 3.4))
+        for a, key, lab in zip(
+            ax,
+            ("speed", "step_length", "cost_of_transport"),
+            ("speed [m/s]", "step length [m]", "mech. cost of transport"),
+            strict=True,
+        ):
+            a.plot(gm, [r[key] for r in rows], "o-")
+            a.set_xlabel("gamma")
+            a.set_ylabel(lab)
+            a.grid(alpha=0.3)
+        fig.suptitle("Physical-profile optimal gaits against gamma")
+        fig.tight_layout()
+        fig.savefig(outdir / "gamma_sweep.png", dpi=120)
+        plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, mk in (("stand", "*"), ("slow", "o"), ("fast", "s")):
+        path = gaitdir / f"{name}.json"
+        if not path.exists():
+            continue
+        g = Gait.from_json(str(path))
+        pts = []
+        for k, w in g.waypoints.items():
+            p_l, p_r = biped.ankle_positions(w.q)
+            d = p_r - p_l
+            pts.append(d)
+            ax.annotate(f"{name}.{k}", d, fontsize=7)
+        pts = np.array(pts)
+        ax.plot(pts[:, 0], pts[:, 1], mk, label=name)
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("x of p_r - p_l [m]")
+    ax.set_ylabel("y of p_r - p_l [m]")
+    ax.legend()
+    ax.set_title("Waypoints on p_r - p_l (Fig. 4 analogue)")
+    fig.tight_layout()
+    fig.savefig(outdir / "fig4_waypoints.png", dpi=120)
+    plt.close(fig)
+    return 0
+
+
 def main(argv=None) -> int:
     from gbmpc.gait import GaitDesign, stand_still
     from gbmpc.model import Biped
@@ -217,8 +274,11 @@ def main(argv=None) -> int:
         action="store_true",
         help="recompute the metrics of the gaits in --out-dir (no optimisation)",
     )
+    ap.add_argument("--figures", help="write the sweep and Fig. 4 figures to this folder")
     a = ap.parse_args(argv)
     biped = Biped()
+    if a.figures:
+        return figures(biped, Path(a.out_dir), Path(a.figures))
     if a.refresh:
         return refresh(biped, Path(a.out_dir))
     if a.sweep:

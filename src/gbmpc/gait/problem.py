@@ -70,6 +70,8 @@ class CycleProblem:
         self.sgrid = np.linspace(0.0, 1.0, design.grid + 1)
         self.path_use = cons.active_mask(self.limits, cons.PATH_CHANNELS)
         self.point_use = cons.active_mask(self.limits, cons.POINT_CHANNELS)
+        # the paper profile's long, wild edges can dip between grid samples: certify them
+        self.certify = self.limits.profile == "paper"
         self.nfev = 0
         self.eval_time = 0.0
         self.callback = None
@@ -178,7 +180,10 @@ class CycleProblem:
         )
         Gf = G.reshape(M, -1)
         Gf = np.where(np.isinf(Gf), 1e3, Gf)
-        C = np.concatenate([Gf, P, tg], axis=1)
+        parts = [Gf, P, tg]
+        if self.certify:
+            parts.append(self._certified(x0, x1, hs, bad.reshape(M, -1).any(axis=1)))
+        C = np.concatenate(parts, axis=1)
         C = np.where(np.isfinite(C) & ~bad.reshape(M, -1).any(axis=1)[:, None], C, -1e3)
         out = dict(
             J_exact=exact.sum(1) - gam * pr,
@@ -195,6 +200,35 @@ class CycleProblem:
         self.eval_time += time.perf_counter() - t0
         if self.callback is not None:
             self.callback(M)
+        return out
+
+    def _certified(self, x0, x1, h, bad):
+        """Certified mode invariance (gbmpc.transition) of both edges, scaled (M, 2).
+
+        Positive: certified, value = smallest interior local-minimum height (capped at 10 cm);
+        negative when the certificate fails.
+        """
+        from gbmpc.transition import mode_invariance
+
+        M = x0.shape[0]
+        out = np.full((M, 2), -10.0)
+        ok = ~bad & np.all(np.isfinite(x0.reshape(M, -1)), axis=1)
+        ok &= np.all(np.isfinite(x1.reshape(M, -1)), axis=1)
+        idx = np.flatnonzero(ok)
+        if idx.size == 0:
+            return out
+        pe = np.tile([False, True], idx.size)
+        r = mode_invariance(
+            self.biped,
+            x0[idx].reshape(-1, 10),
+            x1[idx].reshape(-1, 10),
+            h[idx].reshape(-1),
+            "L",
+            pre_impact_end=pe,
+        )
+        mh = np.where(np.isfinite(r.min_height), r.min_height, 0.1)
+        val = np.where(r.ok, np.minimum(mh, 0.1), np.minimum(mh, -1e-3)) / 0.01
+        out[idx] = val.reshape(-1, 2)
         return out
 
     def objective_key(self) -> str:
