@@ -941,7 +941,7 @@ class NMPCController:
                 dts, s0, wts = [t_rem / N], s0[:1], [1.0]
             target = np.array([wm.x_c] * (len(dts) - 1) + [m.x_c])
             gamma, td, guide = 0.0, False, wm
-        raw = self._raw.get(id(pr))
+        raw = raw_prev = self._raw.get(id(pr))
         if raw is None:
             w0 = pr.guess(guide, z0, dts) if guide.kind == "walk" else self._rest_guess(pr, m)
             res, raw = pr.solve(
@@ -960,6 +960,15 @@ class NMPCController:
                 s0=s0,
                 weights=wts,
             )
+        if not res.success and not self._last_ok and raw_prev is not None:
+            # No valid plan to fall back on (e.g. right after a touchdown): retry cold.
+            w0 = pr.guess(guide, z0, dts) if guide.kind == "walk" else self._rest_guess(pr, m)
+            res2, raw2 = pr.solve(
+                z0, dts, gamma, target, touchdown_at_end=td, w0=w0, s0=s0, weights=wts
+            )
+            res2.wall_time += res.wall_time
+            res2.iterations += res.iterations
+            res, raw = res2, raw2
         keep_old = not res.success and self._plan is not None and self._last_ok
         if np.all(np.isfinite(raw["x"])) and not keep_old:
             self._raw[id(pr)] = raw
