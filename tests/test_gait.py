@@ -39,8 +39,8 @@ GAITS = ROOT / "gaits"
 # waypoints by gbmpc.cost), speed [m/s].  Tolerance: 1e-6 relative (the waypoints are stored
 # exactly; only the dynamics kernels' rounding enters).
 REGRESSION = {
-    "slow": None,
-    "fast": None,
+    "slow": (-2736.9137936398547, 3195.794508367804, 0.6268513260275516),
+    "fast": (-6902.799816476512, 4814.211545754333, 0.7159650646889412),
     "slow_paper": None,
     "fast_paper": None,
 }
@@ -418,3 +418,10 @@ def test_optimize_tiny_budget_not_worse_after_refinement(biped, fast):
     o = g.metrics["optimiser"]
     assert o["refined_not_worse"]
     assert g.J_cycle <= cycle_cost(biped, fast, 12000.0) + 1e-6 * abs(fast.J_cycle)
+
+
+def test_gait_for_speed_rejects_bad_speed(biped):
+    from gbmpc.gait import gait_for_speed
+
+    with pytest.raises(ValueError, match="speed must be a positive number"):
+        gait_for_speed(biped, -0.5)
