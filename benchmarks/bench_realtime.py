@@ -194,7 +194,11 @@ def load_graph(path: Path | None, config: Path, notes: list):
         return Graph.load(path)
     spec = GraphSpec.from_toml(config)
     cache = Path(os.environ.get("GBMPC_CACHE", Path.home() / ".cache" / "gbmpc")) / "graphs"
-    key = __import__("hashlib").sha256(spec.to_json().encode()).hexdigest()[:16]
+    h = __import__("hashlib").sha256(spec.to_json().encode())
+    for m in spec.motions:  # the gait files' contents, not only their paths
+        if getattr(m, "gait", None):
+            h.update(Path(spec.gait_path(m)).read_bytes())
+    key = h.hexdigest()[:16]
     cached = cache / f"paper_{key}.npz"
     if cached.exists():
         return Graph.load(cached)
@@ -318,6 +322,10 @@ def main(argv=None) -> int:
             "t_final": t_final,
             "rate_hz": 1000.0,
             "profile": args.profile,
+            "gaits_sha256": {
+                f.name: __import__("hashlib").sha256(f.read_bytes()).hexdigest()[:16]
+                for f in sorted((ROOT / "gaits").glob("*.json"))
+            },
         },
         "controllers": {},
         "notes": notes,
