@@ -425,3 +425,19 @@ def test_gait_for_speed_rejects_bad_speed(biped):
 
     with pytest.raises(ValueError, match="speed must be a positive number"):
         gait_for_speed(biped, -0.5)
+
+
+@pytest.mark.parametrize("name", ["slow_paper", "fast_paper"])
+def test_paper_profile_reproduces_the_degeneracy(biped, name):
+    """Taken literally, (17) walks into the splits: long steps, seconds-long edges, and a
+    frozen-midpoint J~* orders of magnitude below the true torque cost; physically invalid."""
+    g = _load(name)
+    m = g.metrics
+    assert g.profile == "paper" and g.cost == "midpoint"
+    assert m["feasible"] and m["mode_invariance_certified"]  # valid in its own profile
+    assert g.step_length > 1.2 and g.T > 2.0
+    assert sum(m["transition_cost_exact"]) > 10 * abs(sum(m["transition_cost_midpoint"]))
+    phys = copy.deepcopy(g)
+    phys.metrics = {}
+    evaluate_gait(biped, phys, GaitDesign(gamma=g.gamma, profile="physical"))
+    assert not phys.metrics["feasible"]

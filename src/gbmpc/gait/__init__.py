@@ -13,12 +13,37 @@ step length, q̇_c (5), T1, T``.
 
 The objective is J_cycle (17), the path cost over the half cycle a -> b -> c, with the exact
 (quadrature of u^T R u along the cubic) or the midpoint (the paper's J̃*) transition cost.
+Both are reported for every gait.
+
+Profiles (see :mod:`gbmpc.constraints`): ``paper`` imposes only mode invariance (certified by
+:func:`gbmpc.transition.mode_invariance`) and a physical impact, and reproduces the paper's
+degeneracy ("the splits"); ``physical`` (default) adds contact, friction, CoP, knee, torso,
+height, clearance, impulse and torque limits.
+
+Optimiser: multi-start Nelder-Mead (the paper's Downhill-Simplex) on a quadratic exterior
+penalty, restarts from the best point, then SLSQP with the constraint vector on the fixed grid
+(re-tightened if the dense re-check with refinement finds a violation between samples); the
+refinement is kept only when it is feasible and not worse.  Continuation in gamma (warm starts
+from another gait) and the library consistency check are in :mod:`gbmpc.gait.optimize`.
+
+Modules: ``design`` (GaitDesign), ``result`` (Gait, JSON schema ``gbmpc.gait/1``), ``problem``
+(parameterisation, batched evaluation), ``optimize``, ``motions`` (III-F cycle controller,
+stand-still, the ``gbmpc gait`` entry :func:`run_design`).
+
+JSON schema ``gbmpc.gait/1``::
+
+    {"schema": "gbmpc.gait/1", "kind": "walk" | "stand", "gamma", "profile", "cost", "T1", "T",
+     "waypoints": {"a": {"q": [5], "qd": [5], "mode": "L" | "R"}, ..., "f": {...}},
+     "metrics": {...}, "history": [...], "design": {...}}
+
+with q in the coordinates of model.md (``kind = "stand"``: the single waypoint ``a``, and
+T1 = T = the self-loop time).
 """
 
 from __future__ import annotations
 
 from gbmpc.gait.design import COSTS, PROFILES, GaitDesign, InfeasibleGaitError
-from gbmpc.gait.motions import CycleController, stand_still
+from gbmpc.gait.motions import CycleController, run_design, stand_still
 from gbmpc.gait.optimize import (
     ConsistencyReport,
     consistency_check,
@@ -53,4 +78,5 @@ __all__ = [
     "decode",
     "leg_ik",
     "gait_from_z",
+    "run_design",
 ]

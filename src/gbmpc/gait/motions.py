@@ -9,7 +9,7 @@ from gbmpc import constraints as cons
 from gbmpc.gait.problem import leg_ik
 from gbmpc.gait.result import Gait, Waypoint
 
-__all__ = ["CycleController", "stand_still"]
+__all__ = ["CycleController", "stand_still", "run_design"]
 
 
 class CycleController:
@@ -119,4 +119,51 @@ def stand_still(biped, posture=None, h: float = 0.5, knee: float = 0.1, lift: fl
         com_offset=float(com[0] - st[0]),
         swing_height=float(biped.swing_ankle_height(q, mode)),
     )
+    return g
+
+
+def run_design(
+    gamma: float | None = None,
+    profile: str | None = None,
+    out=None,
+    speed: float | None = None,
+    config=None,
+    progress: bool = True,
+    biped=None,
+) -> Gait:
+    """What ``gbmpc gait --gamma 6000 --profile physical --out gaits/slow.json`` does.
+
+    Builds the design from ``config`` (TOML) or the defaults, overrides gamma and profile,
+    optimises (or bisects on gamma for ``speed``) with a tqdm progress bar, and writes the
+    JSON to ``out``.
+    """
+    from dataclasses import replace
+
+    from gbmpc.gait.design import GaitDesign
+    from gbmpc.gait.optimize import gait_for_speed, optimize_gait
+    from gbmpc.model import Biped
+
+    biped = biped or Biped()
+    d = GaitDesign.from_toml(config) if config is not None else GaitDesign()
+    if profile is not None and profile != d.profile:
+        d = replace(d, profile=profile, cost=None)
+    if gamma is not None:
+        d = replace(d, gamma=float(gamma))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        total = d.starts * (d.restarts + 1) * (d.maxfev + 1)
+        bar = tqdm(total=total, desc=f"gait gamma={d.gamma:g}", unit="eval", smoothing=0.05)
+    try:
+        cb = bar.update if bar is not None else None
+        if speed is not None:
+            g = gait_for_speed(biped, speed, d, progress=cb)
+        else:
+            g = optimize_gait(biped, d, progress=cb)
+    finally:
+        if bar is not None:
+            bar.close()
+    if out is not None:
+        g.to_json(out)
     return g

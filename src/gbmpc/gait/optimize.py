@@ -376,7 +376,7 @@ def evaluate_gait(biped, gait: Gait, design: GaitDesign | None = None, dense: in
     clear_win = np.concatenate(clear_win)
     imp = w["impulse"][0]
     vl = _swing_velocity(biped, xc[:5], xc[5:])
-    active_tol = 0.05
+    active_tol = 0.25  # scaled: 2.5 mm, 0.0025 rad, 1.7 N, 0.25 N m
     # J_cycle and mode invariance by the shared functions of gbmpc.cost / gbmpc.transition
     from gbmpc import cost as gcost
     from gbmpc import transition as tr
