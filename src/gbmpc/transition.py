@@ -541,152 +541,21 @@ def mode_invariance(
     k = h.shape[0]
     _, modes = _mode_groups(mode, k)
     is_L = modes == "L"
-    pre = np.asarray(pre_impact_end)
-    if pre.dtype != bool or pre.ndim > 1 or (pre.ndim == 1 and pre.shape[0] != k):
-        raise ValueError(f"pre_impact_end must be a bool or ({k},) bool array, got {pre!r}")
-    pre = np.broadcast_to(pre, (k,))
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
-        raise ValueError(f"samples must be an integer >= 2, got {samples!r}")
-    if not (np.isfinite(touch_tol) and touch_tol >= 0):
-        raise ValueError(f"touch_tol must be finite and >= 0, got {touch_tol!r}")
-    if isinstance(max_depth, bool) or not isinstance(max_depth, (int, np.integer)):
-        raise ValueError(f"max_depth must be an integer >= 0, got {max_depth!r}")
-    if max_depth < 0:
-        raise ValueError(f"max_depth must be an integer >= 0, got {max_depth!r}")
+    pre = _check_invariance_args(pre_impact_end, k, samples, touch_tol, max_depth)
+    r = _invariance(biped, _coeffs(x0, x1, h), h, is_L, pre, samples, touch_tol, max_depth, True)
+    code, gs, ge, ds, de = r.code, r.gs, r.ge, r.ds, r.de
+    start_touch, end_touch = r.start_touch, r.end_touch
 
-    A = _coeffs(x0, x1, h)
-    Phi = A @ _LINKS.T  # (k, 4, 4 links): cubic coefficients of the link angles
-    lengths = _link_lengths(biped)
-
-    # g = sum_l sigma_l (-l cos phi_l) over the four leg links, sigma = +1 on the swing leg.
-    sig_len = np.where(is_L[:, None], 1.0, -1.0) * (np.array([-1.0, -1.0, 1.0, 1.0]) * lengths)
-    c0, c1, c2, c3 = (np.ascontiguousarray(Phi[:, i, :]) for i in range(4))
-
-    def evaluate(e, t):
-        """g, g', g'' at times t (...) of edges e (...), or of all edges if e is None."""
-        tt = t[..., None]
-        if e is None:  # t (k, m): broadcast the per-edge coefficients
-            b0, b1, b2, b3, w = (x[:, None, :] for x in (c0, c1, c2, c3, sig_len))
-        else:
-            b0, b1, b2, b3, w = c0[e], c1[e], c2[e], c3[e], sig_len[e]
-        phi = b0 + tt * (b1 + tt * (b2 + tt * b3))
-        dphi = b1 + tt * (2.0 * b2 + 3.0 * tt * b3)
-        ddphi = 2.0 * b2 + 6.0 * tt * b3
-        cs, sn = np.cos(phi), np.sin(phi)
-        g = -(w * cs).sum(axis=-1)
-        g1 = (w * (sn * dphi)).sum(axis=-1)
-        g2 = (w * (cs * dphi**2 + sn * ddphi)).sum(axis=-1)
-        return g, g1, g2
-
-    n = int(samples)
-    tg = (np.arange(n + 1) / n)[None, :] * h[:, None]
-    tg[:, -1] = h  # exact endpoint
-    g, g1, g2 = evaluate(None, tg)
-
-    gs, ge, ds, de = g[:, 0], g[:, -1], g1[:, 0], g1[:, -1]
-    reason = np.full(k, "", dtype=object)
-    bad = np.zeros(k, dtype=bool)
-
-    def fail(mask, msg):
-        new = mask & (reason == "")
-        reason[new] = msg
-        bad[new] = True
-        return new
-
-    start_touch = np.abs(gs) <= touch_tol
-    end_touch = pre & (np.abs(ge) <= touch_tol)
-    fail(gs < -touch_tol, "start: swing ankle below the stance ankle (mode rule (4))")
-    fail(start_touch & (ds < 0), "start: post-impact swing foot does not lift (g'(0) < 0)")
-    fail(pre & (np.abs(ge) > touch_tol), "end: pre-impact waypoint off the ground (|g(h)|>tol)")
-    fail(end_touch & (de >= 0), "end: touchdown not from above (g'(h) >= 0)")
-    fail(~pre & (ge <= touch_tol), "end: foot on the ground at a non-pre-impact waypoint")
-    c = np.minimum(0.0, np.minimum(np.where(start_touch, gs, 0.0), np.where(end_touch, ge, 0.0)))
-    # Rounding of a computed height (difference of two ankle heights ~ leg length): a height
-    # within eps_g of the threshold cannot be told from a touch, so certificates must clear
-    # c + eps_g and samples at or below it are witnesses.
-    eps_g = 16.0 * np.finfo(float).eps * biped.params.leg_length
-    ceps = c + eps_g
-
-    # Interior samples at or below the threshold are witnesses.
-    low = (g[:, 1:-1] <= ceps[:, None]).any(axis=1)
-    fail(low, "interior: swing ankle at or below the ground")
-
-    # Brackets of interior local minima, collected over all levels: (edge, a, b).
-    br_e, br_a, br_b = [], [], []
-
-    def add_brackets(e, a, b, g1a, g1b):
-        m = (g1a < 0) & (g1b >= 0)
-        br_e.append(e[m])
-        br_a.append(a[m])
-        br_b.append(b[m])
-
-    ie = np.repeat(np.arange(k), n)
-    ia, ib = tg[:, :-1].ravel(), tg[:, 1:].ravel()
-    iga, igb = g[:, :-1].ravel(), g[:, 1:].ravel()
-    i1a, i1b = g1[:, :-1].ravel(), g1[:, 1:].ravel()
-    i2a, i2b = g2[:, :-1].ravel(), g2[:, 1:].ravel()
-    add_brackets(ie, ia, ib, i1a, i1b)
-
-    split = 8
-    L2g, L3g = _curvature_bounds(biped, Phi, np.zeros(k), h)
-    for depth in range(int(max_depth) + 1):
-        live = ~bad[ie]
-        ie, ia, ib, iga, igb, i1a, i1b, i2a, i2b = (
-            x[live] for x in (ie, ia, ib, iga, igb, i1a, i1b, i2a, i2b)
-        )
-        if ie.size == 0:
-            break
-        d = ib - ia
-        if depth == 0:  # per-edge bounds over [0, h] (cheap); local bounds once refining
-            L2, L3 = L2g[ie], L3g[ie]
-        else:
-            L2, L3 = _curvature_bounds(biped, Phi[ie], ia, ib)
-        ce = ceps[ie]
-        cert = np.minimum(iga, igb) - L2 * d**2 / 8.0 > ce
-        cert |= np.minimum(iga, iga + i1a * d - 0.5 * L2 * d**2) > ce
-        cert |= np.minimum(igb, igb - i1b * d - 0.5 * L2 * d**2) > ce
-        open_l = start_touch[ie] & (ia == 0.0)
-        ql = i1a + 0.5 * i2a * d - L3 * d**2 / 6.0
-        cert |= open_l & (iga >= c[ie]) & (i1a >= 0) & (ql > 0)
-        open_r = end_touch[ie] & (ib == h[ie])
-        qr = -i1b + 0.5 * i2b * d - L3 * d**2 / 6.0
-        cert |= open_r & (igb >= c[ie]) & (i1b <= 0) & (qr > 0)
-        keep = ~cert
-        ie, ia, ib, iga, igb, i1a, i1b, i2a, i2b = (
-            x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b, i2a, i2b)
-        )
-        if ie.size == 0:
-            break
-        if depth == max_depth:
-            fail(np.isin(np.arange(k), ie), "interior: clearance not certified (touches ground)")
-            break
-        # Split each uncertified interval into `split` pieces.
-        frac = np.arange(1, split) / split
-        ne = np.repeat(ie, split - 1)
-        nt = (ia[:, None] + (ib - ia)[:, None] * frac[None, :]).ravel()
-        ng, n1, n2 = evaluate(ne, nt)
-        wit = ng <= ceps[ne]
-        fail(np.isin(np.arange(k), ne[wit]), "interior: swing ankle at or below the ground")
-        m = ie.size
-        T = np.concatenate([ia[:, None], nt.reshape(m, -1), ib[:, None]], axis=1)
-        G = np.concatenate([iga[:, None], ng.reshape(m, -1), igb[:, None]], axis=1)
-        G1 = np.concatenate([i1a[:, None], n1.reshape(m, -1), i1b[:, None]], axis=1)
-        G2 = np.concatenate([i2a[:, None], n2.reshape(m, -1), i2b[:, None]], axis=1)
-        ie = np.repeat(ie, split)
-        ia, ib = T[:, :-1].ravel(), T[:, 1:].ravel()
-        iga, igb = G[:, :-1].ravel(), G[:, 1:].ravel()
-        i1a, i1b = G1[:, :-1].ravel(), G1[:, 1:].ravel()
-        i2a, i2b = G2[:, :-1].ravel(), G2[:, 1:].ravel()
-        add_brackets(ie, ia, ib, i1a, i1b)
-
-    # Refine the brackets of local minima by bisection on g' (vectorised).
-    be, ba, bb = (np.concatenate(x) for x in (br_e, br_a, br_b))
-    # Safeguarded Newton on g' (bisection whenever the Newton step leaves the bracket).
+    # Refine the brackets of local minima of all edges: safeguarded Newton on g' (bisection
+    # whenever the Newton step leaves the bracket), vectorised.
+    be, ba, bb = r.brackets
+    cf, sg = r.P[:, be], r.sgn[be]
     tm = 0.5 * (ba + bb)
+    tol = 4 * np.finfo(float).eps * h[be]
     for _ in range(80):
         if be.size == 0:
             break
-        _, gm1, gm2 = evaluate(be, tm)
+        _, gm1, gm2 = _heights(cf, sg, r.kappa, tm, 2)
         neg = gm1 < 0
         ba = np.where(neg, tm, ba)
         bb = np.where(neg, bb, tm)
@@ -694,11 +563,11 @@ def mode_invariance(
             tn = tm - gm1 / gm2
         inside = (gm2 > 0) & (tn > ba) & (tn < bb)
         tn = np.where(inside, tn, 0.5 * (ba + bb))
-        done = np.abs(tn - tm) <= 4 * np.finfo(float).eps * h[be]
+        done = np.abs(tn - tm) <= tol
         tm = tn
-        if np.all(done | (bb - ba <= 4 * np.finfo(float).eps * h[be])):
+        if np.all(done | (bb - ba <= tol)):
             break
-    gm = evaluate(be, tm)[0] if be.size else np.zeros(0)
+    gm = _heights(cf, sg, r.kappa, tm, 0)[0] if be.size else np.zeros(0)
     min_h = np.full(k, np.inf)
     t_min = np.full(k, np.nan)
     cand_e = np.concatenate([be, np.flatnonzero(~start_touch), np.flatnonzero(~end_touch)])
@@ -712,15 +581,280 @@ def mode_invariance(
         min_h[cand_e[sel]] = cand_g[sel]
         t_min[cand_e[sel]] = cand_t[sel]
     return ModeInvariance(
-        ok=reason == "",
+        ok=code == 0,
         min_height=min_h,
         t_min=t_min,
-        reason=reason.astype(str),
+        reason=np.asarray(_MI_REASONS, dtype=object)[code].astype(str),
         height_start=gs,
         height_end=ge,
         slope_start=ds,
         slope_end=de,
     )
+
+
+def _check_invariance_args(pre_impact_end, k, samples, touch_tol, max_depth):
+    """Validate the options of :func:`mode_invariance`; returns pre_impact_end as (k,) bool."""
+    pre = np.asarray(pre_impact_end)
+    if pre.dtype != bool or pre.ndim > 1 or (pre.ndim == 1 and pre.shape[0] != k):
+        raise ValueError(f"pre_impact_end must be a bool or ({k},) bool array, got {pre!r}")
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
+        raise ValueError(f"samples must be an integer >= 2, got {samples!r}")
+    if not (np.isfinite(touch_tol) and touch_tol >= 0):
+        raise ValueError(f"touch_tol must be finite and >= 0, got {touch_tol!r}")
+    if isinstance(max_depth, bool) or not isinstance(max_depth, (int, np.integer)):
+        raise ValueError(f"max_depth must be an integer >= 0, got {max_depth!r}")
+    if max_depth < 0:
+        raise ValueError(f"max_depth must be an integer >= 0, got {max_depth!r}")
+    return np.broadcast_to(pre, (k,))
+
+
+def _mode_invariance_ok(
+    biped: Biped,
+    x0,
+    x1,
+    h,
+    mode,
+    pre_impact_end=False,
+    samples: int = 16,
+    touch_tol: float = 1e-9,
+    max_depth: int = 12,
+) -> np.ndarray:
+    """Only the verdict ``mode_invariance(...).ok`` (k,) bool, without the diagnostics.
+
+    The same certified check as :func:`mode_invariance` (same rules, bounds and witnesses),
+    but edges that already fail are not refined further and the local minima are not located,
+    so it is several times faster (the graph build calls it on every candidate edge).
+    Arguments as in :func:`mode_invariance`.
+    """
+    x0, x1, h, _ = _as_edges(x0, x1, h)
+    k = h.shape[0]
+    _, modes = _mode_groups(mode, k)
+    pre = _check_invariance_args(pre_impact_end, k, samples, touch_tol, max_depth)
+    A = _coeffs(x0, x1, h)
+    return _invariance(biped, A, h, modes == "L", pre, samples, touch_tol, max_depth, False).ok
+
+
+# Reason codes of the mode-invariance rules (index = code, 0 = ok).
+_MI_REASONS = (
+    "",
+    "start: swing ankle below the stance ankle (mode rule (4))",
+    "start: post-impact swing foot does not lift (g'(0) < 0)",
+    "end: pre-impact waypoint off the ground (|g(h)|>tol)",
+    "end: touchdown not from above (g'(h) >= 0)",
+    "end: foot on the ground at a non-pre-impact waypoint",
+    "interior: swing ankle at or below the ground",
+    "interior: clearance not certified (touches ground)",
+)
+_WITNESS, _UNCERTIFIED = 6, 7
+_SPLIT = 8  # pieces an uncertified interval is split into
+
+
+def _heights(cf, sgn, kappa, t, order):
+    """Swing height g (and g', g'' for order 1, 2) at times t from link-angle coefficients.
+
+    ``cf`` (16, ...) holds the cubic coefficients of the four link angles (row 4 i + l: t^i of
+    link l) broadcastable against t; ``sgn`` is +1 (mode L) / -1 (mode R), broadcastable too.
+    ``g = sgn sum_l kappa_l (-cos phi_l)`` with the signed link lengths ``kappa``
+    ``kappa`` (4,) (the swing leg positive); one cos (and sin) per link and time.
+    """
+    g = g1 = g2 = None
+    for lk, kap in enumerate(kappa):
+        a0, a1, a2, a3 = cf[lk], cf[4 + lk], cf[8 + lk], cf[12 + lk]
+        phi = a3 * t
+        phi += a2
+        phi *= t
+        phi += a1
+        phi *= t
+        phi += a0
+        cs = np.cos(phi)
+        g = cs * -kap if g is None else g - kap * cs
+        if order >= 1:
+            d = (3.0 * a3) * t
+            d += 2.0 * a2
+            d *= t
+            d += a1
+            sn = np.sin(phi)
+            term = sn * d
+            g1 = term * kap if g1 is None else g1 + kap * term
+            if order >= 2:
+                dd = (6.0 * a3) * t
+                dd += 2.0 * a2
+                dd *= sn
+                d *= d
+                d *= cs
+                d += dd
+                g2 = d * kap if g2 is None else g2 + kap * d
+    return (
+        g * sgn,
+        None if g1 is None else g1 * sgn,
+        None if g2 is None else g2 * sgn,
+    )
+
+
+@dataclass
+class _Invariance:
+    code: np.ndarray  # (k,) int8 reason code, 0 = ok
+    gs: np.ndarray
+    ge: np.ndarray
+    ds: np.ndarray
+    de: np.ndarray
+    start_touch: np.ndarray
+    end_touch: np.ndarray
+    brackets: tuple | None  # (edge, a, b) of the interior local minima (if collected)
+    P: np.ndarray  # (16, k) link-angle coefficients
+    sgn: np.ndarray  # (k,)
+    kappa: tuple  # signed link lengths
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.code == 0
+
+
+def _invariance(biped, A, h, is_L, pre, samples, touch_tol, max_depth, collect):
+    """The certificate of :func:`mode_invariance` (its docstring) on coefficient batch A.
+
+    ``collect``: also sample edges that failed at an endpoint and collect the brackets of the
+    interior local minima of every edge (for ``min_height``); else an edge that fails is
+    dropped at once (interior samples only for edges that pass the endpoint rules, refinement
+    only of edges without a witness).
+    """
+    k = h.shape[0]
+    n = int(samples)
+    Phi = A @ _LINKS.T  # (k, 4 coeffs, 4 links): cubic coefficients of the link angles
+    P = np.ascontiguousarray(Phi.reshape(k, 16).T)
+    sgn = np.where(is_L, 1.0, -1.0)
+    kappa = tuple((np.array([-1.0, -1.0, 1.0, 1.0]) * _link_lengths(biped)).tolist())
+
+    # Endpoints: g, g', g'' at t = 0 and t = h.
+    ends = np.stack([np.zeros(k), h], axis=1)
+    gE, g1E, g2E = _heights(P[:, :, None], sgn[:, None], kappa, ends, 2)
+    gs, ge, ds, de = gE[:, 0], gE[:, 1], g1E[:, 0], g1E[:, 1]
+    g2s, g2e = g2E[:, 0], g2E[:, 1]
+
+    code = np.zeros(k, dtype=np.int8)
+
+    def fail(mask, c):
+        new = mask & (code == 0)
+        code[new] = c
+
+    start_touch = np.abs(gs) <= touch_tol
+    end_touch = pre & (np.abs(ge) <= touch_tol)
+    fail(gs < -touch_tol, 1)
+    fail(start_touch & (ds < 0), 2)
+    fail(pre & (np.abs(ge) > touch_tol), 3)
+    fail(end_touch & (de >= 0), 4)
+    fail(~pre & (ge <= touch_tol), 5)
+    c = np.minimum(0.0, np.minimum(np.where(start_touch, gs, 0.0), np.where(end_touch, ge, 0.0)))
+    # Rounding of a computed height (difference of two ankle heights ~ leg length): a height
+    # within eps_g of the threshold cannot be told from a touch, so certificates must clear
+    # c + eps_g and samples at or below it are witnesses.
+    eps_g = 16.0 * np.finfo(float).eps * biped.params.leg_length
+    ceps = c + eps_g
+
+    # Interior samples (of the edges still alive, or of all when collecting).
+    rows = np.arange(k) if collect else np.flatnonzero(code == 0)
+    hr = h[rows]
+    tg = (np.arange(n + 1) / n)[None, :] * hr[:, None]
+    tg[:, -1] = hr  # exact endpoint
+    gi, g1i, _ = _heights(P[:, rows, None], sgn[rows, None], kappa, tg[:, 1:-1], 1)
+    low = (gi <= ceps[rows, None]).any(axis=1)
+    fail(_mask(k, rows[low]), _WITNESS)
+    G = np.concatenate([gs[rows, None], gi, ge[rows, None]], axis=1)
+    G1 = np.concatenate([ds[rows, None], g1i, de[rows, None]], axis=1)
+
+    br_e, br_a, br_b = [], [], []
+
+    def add_brackets(e, a, b, g1a, g1b):
+        m = (g1a < 0) & (g1b >= 0)
+        br_e.append(e[m])
+        br_a.append(a[m])
+        br_b.append(b[m])
+
+    if collect:
+        add_brackets(
+            np.repeat(rows, n),
+            tg[:, :-1].ravel(),
+            tg[:, 1:].ravel(),
+            G1[:, :-1].ravel(),
+            G1[:, 1:].ravel(),
+        )
+    live = code[rows] == 0
+    rl = rows[live]
+    ie = np.repeat(rl, n)
+    ia, ib = tg[live, :-1].ravel(), tg[live, 1:].ravel()
+    iga, igb = G[live, :-1].ravel(), G[live, 1:].ravel()
+    i1a, i1b = G1[live, :-1].ravel(), G1[live, 1:].ravel()
+
+    def certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3):
+        d = ib - ia
+        ce = ceps[ie]
+        q2 = L2 * d**2
+        cert = np.minimum(iga, igb) - q2 / 8.0 > ce
+        cert |= np.minimum(iga, iga + i1a * d - 0.5 * q2) > ce
+        cert |= np.minimum(igb, igb - i1b * d - 0.5 * q2) > ce
+        st, et = start_touch[ie], end_touch[ie]
+        if st.any() or et.any():
+            q3 = L3 * d**2 / 6.0
+            open_l = st & (ia == 0.0)
+            ql = i1a + 0.5 * g2s[ie] * d - q3
+            cert |= open_l & (iga >= c[ie]) & (i1a >= 0) & (ql > 0)
+            open_r = et & (ib == h[ie])
+            qr = -i1b + 0.5 * g2e[ie] * d - q3
+            cert |= open_r & (igb >= c[ie]) & (i1b <= 0) & (qr > 0)
+        return cert
+
+    frac = np.arange(1, _SPLIT) / _SPLIT
+    for depth in range(int(max_depth) + 1):
+        alive = code[ie] == 0
+        if not alive.all():
+            ie, ia, ib, iga, igb, i1a, i1b = (x[alive] for x in (ie, ia, ib, iga, igb, i1a, i1b))
+        if ie.size == 0:
+            break
+        if depth == 0:  # per-edge bounds over [0, h] (cheap); local bounds once refining
+            L2g, L3g = _curvature_bounds(biped, Phi[rl], np.zeros(rl.size), h[rl])
+            pos = np.repeat(np.arange(rl.size), n)
+            cert = certify(ie, ia, ib, iga, igb, i1a, i1b, L2g[pos], L3g[pos])
+            if not collect:  # second chance with local bounds before splitting
+                keep = ~cert
+                ie, ia, ib, iga, igb, i1a, i1b = (x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b))
+                if ie.size == 0:
+                    break
+                L2, L3 = _curvature_bounds(biped, Phi[ie], ia, ib)
+                cert = certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3)
+        else:
+            L2, L3 = _curvature_bounds(biped, Phi[ie], ia, ib)
+            cert = certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3)
+        keep = ~cert
+        ie, ia, ib, iga, igb, i1a, i1b = (x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b))
+        if ie.size == 0:
+            break
+        if depth == max_depth:
+            fail(_mask(k, ie), _UNCERTIFIED)
+            break
+        # Split each uncertified interval into _SPLIT pieces.
+        ne = np.repeat(ie, _SPLIT - 1)
+        nt = (ia[:, None] + (ib - ia)[:, None] * frac[None, :]).ravel()
+        ng, n1, _ = _heights(P[:, ne], sgn[ne], kappa, nt, 1)
+        fail(_mask(k, ne[ng <= ceps[ne]]), _WITNESS)
+        m = ie.size
+        T = np.concatenate([ia[:, None], nt.reshape(m, -1), ib[:, None]], axis=1)
+        G = np.concatenate([iga[:, None], ng.reshape(m, -1), igb[:, None]], axis=1)
+        G1 = np.concatenate([i1a[:, None], n1.reshape(m, -1), i1b[:, None]], axis=1)
+        ie = np.repeat(ie, _SPLIT)
+        ia, ib = T[:, :-1].ravel(), T[:, 1:].ravel()
+        iga, igb = G[:, :-1].ravel(), G[:, 1:].ravel()
+        i1a, i1b = G1[:, :-1].ravel(), G1[:, 1:].ravel()
+        if collect:
+            add_brackets(ie, ia, ib, i1a, i1b)
+
+    brackets = tuple(np.concatenate(x) for x in (br_e, br_a, br_b)) if collect else None
+    return _Invariance(code, gs, ge, ds, de, start_touch, end_touch, brackets, P, sgn, kappa)
+
+
+def _mask(k, idx):
+    m = np.zeros(k, dtype=bool)
+    m[idx] = True
+    return m
 
 
 # ---------------------------------------------------------------------------- real time

@@ -64,7 +64,7 @@ def evaluate_chunk(params, states, modes, kinds, src, dst, h, options, force=Fal
     Pure function of its arguments (used serially and by the workers).
     """
     from gbmpc.cost import progress as pr
-    from gbmpc.transition import cubic, exact_cost, midpoint_cost, mode_invariance
+    from gbmpc.transition import _mode_invariance_ok, cubic, exact_cost, midpoint_cost
 
     biped = _biped(params)
     x0, x1 = states[src], states[dst]
@@ -73,8 +73,8 @@ def evaluate_chunk(params, states, modes, kinds, src, dst, h, options, force=Fal
         keep = np.arange(len(src))
     else:
         pre_end = np.asarray(kinds)[dst] == "pre_impact"
-        mi = mode_invariance(biped, x0, x1, h, mode, pre_end, samples=options["samples"])
-        keep = np.flatnonzero(mi.ok)
+        ok = _mode_invariance_ok(biped, x0, x1, h, mode, pre_end, samples=options["samples"])
+        keep = np.flatnonzero(ok)
     out = {k: np.full(len(keep), np.nan) for k in _VALUE_KEYS}
     if not len(keep):
         return keep, out
@@ -139,7 +139,7 @@ def build_edges(
     self_loops=(),
     costs=("midpoint", "exact"),
     R=None,
-    samples: int = 64,
+    samples: int = 16,
     margin_samples: int = 5,
     exact_nodes: int = 8,
     chunk_size: int = 2048,
