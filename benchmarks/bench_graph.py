@@ -22,6 +22,9 @@ from gbmpc import __version__
 from gbmpc.graph import EdgeSet, SortedEdges, build_edges, candidate_edges, solve_dp
 
 OUT = Path(__file__).parent / "results" / "graph.json"
+ROOT = Path(__file__).resolve().parents[1]
+GAITS = ROOT / "gaits"
+CONFIGS = ROOT / "configs"
 
 
 def dense_graph(n, degree, seed=0):
@@ -80,52 +83,154 @@ def random_states(biped, n, seed=0):
     return X, np.array(modes), np.array(["regular"] * n)
 
 
-def bench_edges(n, T, workers_list, chunk_size):
+def gait_states(biped, n, seed=0):
+    """n states around the waypoints of the shipped slow and fast gaits (regular kind)."""
+    from gbmpc.graph import load_gait_waypoints
+
+    rng = np.random.default_rng(seed)
+    W = [load_gait_waypoints(GAITS / f"{g}.json") for g in ("slow", "fast")]
+    S = np.vstack([w.states for w in W])
+    M = np.concatenate([np.asarray(w.modes) for w in W])
+    pick = rng.integers(0, len(S), n)
+    X = S[pick] + np.hstack(
+        [rng.normal(scale=0.05, size=(n, 5)), rng.normal(scale=0.2, size=(n, 5))]
+    )
+    modes = [biped.mode_of(x[:5]) or m for x, m in zip(X, M[pick], strict=True)]
+    return X, np.array(modes), np.array(["regular"] * n)
+
+
+def _timed(f, repeats):
+    times, out = [], None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = f()
+        times.append(time.perf_counter() - t)
+    return out, min(times), float(np.median(times))
+
+
+def bench_edges(X, modes, kinds, T, chunk_size, repeats, workers_list=(1, 2), label=""):
+    """Candidates/s and kept edges/s, midpoint cost only and with the exact cost as well."""
     from gbmpc.model import Biped
 
     biped = Biped()
-    X, modes, kinds = random_states(biped, n)
     n_cand = len(candidate_edges(modes, kinds, T)[0])
-    res = {"n_nodes": n, "T": list(T), "candidates": n_cand, "chunk_size": chunk_size}
-    ref = None
-    for w in tqdm(workers_list, desc="edge evaluation", leave=False):
-        t = time.perf_counter()
-        E = build_edges(biped, X, modes, kinds, T, chunk_size=chunk_size, workers=w)
-        dt = time.perf_counter() - t
-        ref = E if ref is None else ref
-        res[f"workers_{w}"] = {
-            "time_s": dt,
-            "candidates_per_s": n_cand / dt,
-            "kept_edges": len(E),
-            "bit_identical_to_serial": E == ref,
-        }
+    res = {"n_nodes": len(X), "T": list(T), "candidates": n_cand, "chunk_size": chunk_size}
+    build_edges(biped, X[:10], modes[:10], kinds[:10], T)  # warm up (imports, kernels)
+    for name, costs in (("midpoint", ("midpoint",)), ("midpoint_and_exact", ("midpoint", "exact"))):
+        ref = None
+        for w in tqdm(workers_list, desc=f"edges {label} {name}", leave=False):
+            E, best, med = _timed(
+                lambda w=w, costs=costs: build_edges(
+                    biped, X, modes, kinds, T, costs=costs, chunk_size=chunk_size, workers=w
+                ),
+                repeats if w == 1 else max(1, repeats - 1),
+            )
+            ref = E if ref is None else ref
+            res[f"{name}_workers_{w}"] = {
+                "time_s_min": best,
+                "time_s_median": med,
+                "candidates_per_s": n_cand / best,
+                "kept_edges": len(E),
+                "kept_edges_per_s": len(E) / best,
+                "bit_identical_to_serial": E == ref,
+            }
     return res
+
+
+def bench_mode_invariance(X, modes, kinds, T, chunk_size, repeats):
+    """µs per candidate edge of the certified check alone (verdict-only path of the build)."""
+    from gbmpc.model import Biped
+    from gbmpc.transition import _mode_invariance_ok, mode_invariance
+
+    biped = Biped()
+    src, dst, h = candidate_edges(modes, kinds, T)
+    pre = kinds[dst] == "pre_impact"
+    cs = chunk_size
+    chunks = [slice(a, a + cs) for a in range(0, len(src), cs)]
+    out = {}
+    for s in (16, 64):
+        _, best, _ = _timed(
+            lambda s=s: [
+                _mode_invariance_ok(
+                    biped, X[src[c]], X[dst[c]], h[c], modes[src[c]], pre[c], samples=s
+                )
+                for c in chunks
+            ],
+            repeats,
+        )
+        out[f"verdict_only_samples_{s}_us_per_edge"] = best / len(src) * 1e6
+    _, best, _ = _timed(
+        lambda: [
+            mode_invariance(biped, X[src[c]], X[dst[c]], h[c], modes[src[c]], pre[c])
+            for c in chunks
+        ],
+        repeats,
+    )
+    out["full_diagnostics_samples_64_us_per_edge"] = best / len(src) * 1e6
+    return out
+
+
+def bench_paper_graph(repeats):
+    """Build the paper's graph (configs/paper.toml): edges plus the N = 100 DP subgraphs."""
+    from gbmpc.graph import GraphSpec, build_graph
+
+    spec = GraphSpec.from_toml(CONFIGS / "paper.toml")
+    g, best, med = _timed(lambda: build_graph(spec), repeats)
+    return {
+        "n_nodes": g.n_nodes,
+        "n_edges": len(g.edges),
+        "samples": spec.samples,
+        "build_graph_s_min": best,
+        "build_graph_s_median": med,
+    }
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args(argv)
+    from gbmpc.model import Biped
+
+    biped = Biped()
+    T = [0.15, 0.25, 0.35]
     if args.quick:
         dp = bench_dp(10_000, 50, 20, 2)
-        ed = bench_edges(30, [0.2, 0.3], [1, 2], 512)
+        sizes, cs, rep = {"random": 30, "gait_neighbourhood": 30}, 512, 2
     else:
         dp = bench_dp(10_000, 500, 50, 3)
-        ed = bench_edges(200, [0.15, 0.25, 0.35], [1, 2], 4096)
+        sizes, cs, rep = {"random": 200, "gait_neighbourhood": 400}, 4096, 5
+    sets = {
+        "random": random_states(biped, sizes["random"]),
+        "gait_neighbourhood": gait_states(biped, sizes["gait_neighbourhood"]),
+    }
+    ed = {k: bench_edges(*v, T, cs, rep, label=k) for k, v in sets.items()}
+    mi = bench_mode_invariance(*sets["random"], T, cs, rep)
+    paper = bench_paper_graph(1 if args.quick else 3)
     result = {
         "gbmpc_version": __version__,
         "python": platform.python_version(),
         "numpy": np.__version__,
         "cpus": os.cpu_count(),
+        "load_average": list(os.getloadavg()),
         "dp": dp,
         "edge_evaluation": ed,
+        "mode_invariance": mi,
+        "paper_graph": paper,
         "max_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3,
         "notes": (
             "DP: dense synthetic graph, N|E| relaxations over the best of the repeats; "
-            "keep_policy=True also stores the int32 N x |X| argmin table. Edge evaluation: "
-            "random states, candidates X x X x T (same mode) per second, including the "
-            "mode-invariance certificate, both costs, progress and contact margins; "
-            "workers=2 includes spawning the processes."
+            "keep_policy=True also stores the int32 N x |X| argmin table. Edge evaluation "
+            "(build_edges, default samples=16, margin_samples=5, exact_nodes=8): candidates "
+            "X x X x T (same mode) per second and kept (mode-invariant) edges per second, "
+            "time_s_min = best of the repeats; each includes the mode-invariance certificate "
+            "on every candidate, then for the kept edges the midpoint cost "
+            "('midpoint_workers_*') or the midpoint and the exact cost "
+            "('midpoint_and_exact_workers_*'), progress and contact margins. 'random': "
+            "random states (as before); 'gait_neighbourhood': states around the slow/fast "
+            "gait waypoints. workers=2 includes spawning the processes (spawn context). "
+            "mode_invariance: µs per candidate of the check alone. paper_graph: "
+            "build_graph(configs/paper.toml) including the DP subgraphs. The 2 cores are "
+            "shared with other jobs (load_average at the end of the run)."
         ),
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)

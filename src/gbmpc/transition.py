@@ -753,6 +753,14 @@ def _invariance(biped, A, h, is_L, pre, samples, touch_tol, max_depth, collect):
 
     # Interior samples (of the edges still alive, or of all when collecting).
     rows = np.arange(k) if collect else np.flatnonzero(code == 0)
+    if not collect and n >= 8:
+        # Cheap rejection first: g alone (one cos per link) at every (n // 4)-th grid time;
+        # a sample there at or below c + eps_g is the same witness the full grid would give.
+        tc = (np.arange(n // 4, n, n // 4) / n)[None, :] * h[rows, None]
+        gc = _heights(P[:, rows, None], sgn[rows, None], kappa, tc, 0)[0]
+        low = (gc <= ceps[rows, None]).any(axis=1)
+        code[rows[low]] = _WITNESS
+        rows = rows[~low]
     hr = h[rows]
     tg = (np.arange(n + 1) / n)[None, :] * hr[:, None]
     tg[:, -1] = hr  # exact endpoint
