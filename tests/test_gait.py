@@ -41,8 +41,8 @@ GAITS = ROOT / "gaits"
 REGRESSION = {
     "slow": (-2736.9137936398547, 3195.794508367804, 0.6268513260275516),
     "fast": (-6902.799816476512, 4814.211545754333, 0.7159650646889412),
-    "slow_paper": None,
-    "fast_paper": None,
+    "slow_paper": (337428.20885084965, -9501.773908198558, 0.3463251921150697),
+    "fast_paper": (327847.0833540564, -19082.899404991767, 0.3463251921150697),
 }
 
 
@@ -276,6 +276,20 @@ def test_consistency_check_passes(biped, slow, fast):
     rep = consistency_check(biped, [slow, fast])
     assert rep.ok, rep.table
     assert rep.table[0, 0] <= rep.table[0, 1] and rep.table[1, 1] <= rep.table[1, 0]
+    paper = [_load("slow_paper"), _load("fast_paper")]
+    assert consistency_check(biped, paper).ok
+
+
+def test_consistency_repair_adopts_the_better_gait(biped, slow, fast):
+    """A weakened gait is repaired (without re-optimising) by adopting the better cycle."""
+    weak = copy.deepcopy(fast)
+    weak.waypoints["b"].qd = weak.waypoints["b"].qd + 3.0
+    weak.waypoints["e"].qd = MIRROR @ weak.waypoints["b"].qd
+    weak.metrics = {}
+    evaluate_gait(biped, weak)
+    rep = consistency_check(biped, [slow, weak], repair=True, reoptimize=False, strict=False)
+    assert rep.ok and rep.repairs and rep.repairs[0]["how"] == "adopt"
+    assert rep.gaits[1].gamma == 12000.0
 
 
 def test_consistency_check_catches_a_weakened_gait(biped, slow, fast):

@@ -62,8 +62,9 @@ class GaitDesign:
     clearance_window : (float, float)
         Fractions of the swing time.
     mu, normal_min, knee_min, body_max_deg, hip_min, knee_height_min, lift_min, landing_min,
-    impulse_min, torque_limit :
-        Constraint limits (see :class:`gbmpc.constraints.Limits`).
+    impulse_min, torque_limit, cop_margin :
+        Constraint limits (see :class:`gbmpc.constraints.Limits`); ``cop_margin`` [m] keeps
+        the centre of pressure that far inside heel and toe.
     R : tuple of 6 floats or None
         Diagonal of the input weight R (None = identity).
     guess_step, guess_T, guess_T1, guess_hip : float
@@ -104,6 +105,7 @@ class GaitDesign:
     landing_min: float = 0.01
     impulse_min: float = 0.1
     torque_limit: tuple[float, float, float] = (200.0, 200.0, 200.0)
+    cop_margin: float = 0.0
     R: tuple[float, ...] | None = None
     guess_step: float = 0.5
     guess_T: float = 0.6
@@ -157,6 +159,7 @@ class GaitDesign:
             raise ValueError("GaitDesign.torque_limit must be (hip, knee, ankle) limits")
         for v in self.torque_limit:
             _real("torque_limit", v, lo=0.0, lo_open=True)
+        _real("cop_margin", self.cop_margin, lo=0.0)
         if self.R is not None:
             if len(tuple(self.R)) != 6:
                 raise ValueError("GaitDesign.R must be the 6 diagonal weights of R or None")
@@ -207,6 +210,7 @@ class GaitDesign:
             landing_min=self.landing_min,
             impulse_min=self.impulse_min,
             torque_limit=tuple(self.torque_limit),
+            cop_margin=float(self.cop_margin),
         )
 
     def to_dict(self) -> dict:

@@ -453,6 +453,25 @@ class ConsistencyReport:
     gaits: list = field(default_factory=list)
 
 
+def _relabel(biped, g: Gait, design: GaitDesign) -> Gait:
+    """A copy of ``g`` as a gait of ``design`` (its gamma), with re-evaluated metrics."""
+    out = Gait(
+        gamma=float(design.gamma),
+        profile=design.profile,
+        cost=design.objective,
+        T1=g.T1,
+        T=g.T,
+        waypoints={k: Waypoint(w.q.copy(), w.qd.copy(), w.mode) for k, w in g.waypoints.items()},
+        history=list(g.history),
+        kind=g.kind,
+        design=design.to_dict(),
+    )
+    evaluate_gait(biped, out, design)
+    if "optimiser" in g.metrics:
+        out.metrics["optimiser"] = g.metrics["optimiser"]
+    return out
+
+
 def consistency_check(
     biped,
     gaits,
@@ -461,12 +480,14 @@ def consistency_check(
     max_rounds: int = 3,
     progress=None,
     strict: bool = True,
+    reoptimize: bool = True,
 ) -> ConsistencyReport:
     """Each gait must be at least as good under its own gamma as every other gait.
 
     J_cycle(g_i; gamma_i) <= J_cycle(g_j; gamma_i) for all i, j of the same profile and cost.
-    With ``repair``, a violating g_i is re-optimised from the better g_j (continuation in
-    gamma) until the check holds or ``max_rounds`` is reached.
+    With ``repair``, a violating g_i is replaced by the better of g_j itself (relabelled
+    with gamma_i) and g_i re-optimised from g_j (continuation in gamma; skipped if not
+    ``reoptimize``), until the check holds or ``max_rounds`` is reached.
     """
     gaits = list(gaits)
     repairs = []
@@ -490,15 +511,28 @@ def consistency_check(
         for i in sorted({v[0] for v in viol}):
             j = int(np.nanargmin(tab[i]))
             d = _design_of(gaits[i], None)
-            try:
-                g_new = optimize_gait(biped, d, initial=gaits[j], progress=progress, strict=strict)
-            except InfeasibleGaitError as exc:
-                repairs.append(dict(i=i, from_j=j, before=float(tab[i, i]), error=str(exc)))
+            # candidate 1: the better gait itself, as a gait for gamma_i (it is feasible in
+            # the same profile); candidate 2: re-optimised from it (continuation in gamma)
+            adopt = _relabel(biped, gaits[j], d)
+            cands = [(cycle_cost(biped, adopt, gaits[i].gamma, gaits[i].cost), adopt, "adopt")]
+            if reoptimize:
+                try:
+                    g_new = optimize_gait(
+                        biped, d, initial=gaits[j], progress=progress, strict=strict
+                    )
+                    cands.append(
+                        (cycle_cost(biped, g_new, gaits[i].gamma, gaits[i].cost), g_new, "reopt")
+                    )
+                except InfeasibleGaitError as exc:
+                    repairs.append(dict(i=i, from_j=j, error=str(exc)))
+            cands = [c for c in cands if c[1].metrics.get("feasible", False) or not strict]
+            if not cands:
                 continue
-            new_J = cycle_cost(biped, g_new, gaits[i].gamma, gaits[i].cost)
-            repairs.append(dict(i=i, from_j=j, before=float(tab[i, i]), after=new_J))
+            new_J, g_best, how = min(cands, key=lambda c: c[0])
+            repairs.append(dict(i=i, from_j=j, before=float(tab[i, i]), after=new_J, how=how))
             if new_J < tab[i, i]:
-                gaits[i] = g_new
+                g_best.metrics["consistency_repair"] = dict(from_gamma=gaits[j].gamma, how=how)
+                gaits[i] = g_best
     return ConsistencyReport(ok=False, table=tab, violations=viol, repairs=repairs, gaits=gaits)
 
 
