@@ -75,6 +75,12 @@ class Limits:
         Minimum vertical ground impulse Lambda_y [N s].
     torque_limit : tuple of float
         Limits |tau| [N m] for (hip, knee, stance ankle).
+    cop_margin : float
+        The centre of pressure must stay this far inside the sole [m]:
+        ``-foot_heel + cop_margin <= CoP <= foot_toe - cop_margin``.  A gait whose CoP touches
+        the heel or toe cannot be tracked by a sampled-data controller (the hold error moves
+        the CoP by centimetres on the short pre-impact edges), so the physical profile keeps a
+        margin.
     """
 
     profile: str = "physical"
@@ -90,6 +96,7 @@ class Limits:
     landing_min: float = 0.01
     impulse_min: float = 0.1
     torque_limit: tuple[float, float, float] = (200.0, 200.0, 200.0)
+    cop_margin: float = 0.0
 
     @property
     def physical(self) -> bool:
@@ -209,8 +216,8 @@ def path_channels(biped, q, qd, v, phase, limits: Limits, u=None):
         N - limits.normal_min * W,
         limits.mu * N - Fx,
         limits.mu * N + Fx,
-        p.foot_toe * N + tau_a,
-        p.foot_heel * N - tau_a,
+        (p.foot_toe - limits.cop_margin) * N + tau_a,
+        (p.foot_heel - limits.cop_margin) * N - tau_a,
         th - np.abs(u[:, 0]),
         th - np.abs(u[:, 1]),
         tk - np.abs(u[:, 2]),
