@@ -397,20 +397,6 @@ def swing_height_derivatives(biped: Biped, x0, x1, h, mode, t):
     return tuple(a.reshape(shape) for a in out)
 
 
-def _poly_absmax(c, a, b):
-    """max |c0 + c1 t + c2 t^2| over [a, b], vectorised (c: (..., 3), a, b broadcastable)."""
-    c0, c1, c2 = c[..., 0], c[..., 1], c[..., 2]
-
-    def f(t):
-        return np.abs(c0 + t * (c1 + t * c2))
-
-    m = np.maximum(f(a), f(b))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tv = np.where(c2 != 0.0, -c1 / (2.0 * c2), a)
-    tv = np.clip(tv, a, b)
-    return np.maximum(m, f(tv))
-
-
 def _curvature_bounds(biped, Phi, a, b):
     """Bounds on |g''| and |g'''| over [a, b] for link-angle cubics Phi (n, 4 coeffs, 4 links).
 
@@ -418,14 +404,31 @@ def _curvature_bounds(biped, Phi, a, b):
     |.| <= l (phi'^2 + |phi''|); d^3/dt^3 is bounded by l (|phi'|^3 + 3 |phi'| |phi''| +
     |phi'''|). g is a signed sum over the four leg links.
     """
-    c0, c1, c2, c3 = (Phi[:, i, :] for i in range(4))
-    aa, bb = a[:, None], b[:, None]
-    d1 = _poly_absmax(np.stack([c1, 2.0 * c2, 3.0 * c3], axis=-1), aa, bb)
-    d2 = np.maximum(np.abs(2.0 * c2 + 6.0 * c3 * aa), np.abs(2.0 * c2 + 6.0 * c3 * bb))
-    d3 = np.abs(6.0 * c3)
-    lengths = _link_lengths(biped)
-    L2 = (lengths * (d1**2 + d2)).sum(axis=1)
-    L3 = (lengths * (d1**3 + 3.0 * d1 * d2 + d3)).sum(axis=1)
+    Pc = np.ascontiguousarray(np.asarray(Phi)[:, 1:, :].reshape(-1, 12).T)
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return _bounds(Pc, a, b, _link_lengths(biped).tolist())
+
+
+def _bounds(Pc, a, b, lengths):
+    """:func:`_curvature_bounds` from rows ``Pc`` (12, n): row 4 (i - 1) + l is t^i of link l.
+
+    One pass per link over contiguous (n,) arrays; a, b (n,).
+    """
+    L2 = L3 = None
+    for lk in range(4):
+        c1, c2, c3 = Pc[lk], Pc[4 + lk], Pc[8 + lk]
+        p1, p2 = 2.0 * c2, 3.0 * c3  # phi' = c1 + p1 t + p2 t^2
+        d1 = np.maximum(np.abs(c1 + a * (p1 + a * p2)), np.abs(c1 + b * (p1 + b * p2)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tv = np.where(p2 != 0.0, -p1 / (2.0 * p2), a)
+        tv = np.clip(tv, a, b)
+        d1 = np.maximum(d1, np.abs(c1 + tv * (p1 + tv * p2)))
+        s3 = 6.0 * c3
+        d2 = np.maximum(np.abs(p1 + s3 * a), np.abs(p1 + s3 * b))
+        t2 = lengths[lk] * (d1**2 + d2)
+        t3 = lengths[lk] * (d1**3 + 3.0 * d1 * d2 + np.abs(s3))
+        L2 = t2 if L2 is None else L2 + t2
+        L3 = t3 if L3 is None else L3 + t3
     return L2, L3
 
 
@@ -723,7 +726,8 @@ def _invariance(biped, A, h, is_L, pre, samples, touch_tol, max_depth, collect):
     Phi = A @ _LINKS.T  # (k, 4 coeffs, 4 links): cubic coefficients of the link angles
     P = np.ascontiguousarray(Phi.reshape(k, 16).T)
     sgn = np.where(is_L, 1.0, -1.0)
-    kappa = tuple((np.array([-1.0, -1.0, 1.0, 1.0]) * _link_lengths(biped)).tolist())
+    lengths = _link_lengths(biped).tolist()
+    kappa = tuple((np.array([-1.0, -1.0, 1.0, 1.0]) * lengths).tolist())
 
     # Endpoints: g, g', g'' at t = 0 and t = h.
     ends = np.stack([np.zeros(k), h], axis=1)
@@ -819,7 +823,7 @@ def _invariance(biped, A, h, is_L, pre, samples, touch_tol, max_depth, collect):
         if ie.size == 0:
             break
         if depth == 0:  # per-edge bounds over [0, h] (cheap); local bounds once refining
-            L2g, L3g = _curvature_bounds(biped, Phi[rl], np.zeros(rl.size), h[rl])
+            L2g, L3g = _bounds(P[4:, rl], np.zeros(rl.size), h[rl], lengths)
             pos = np.repeat(np.arange(rl.size), n)
             cert = certify(ie, ia, ib, iga, igb, i1a, i1b, L2g[pos], L3g[pos])
             if not collect:  # second chance with local bounds before splitting
@@ -827,10 +831,10 @@ def _invariance(biped, A, h, is_L, pre, samples, touch_tol, max_depth, collect):
                 ie, ia, ib, iga, igb, i1a, i1b = (x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b))
                 if ie.size == 0:
                     break
-                L2, L3 = _curvature_bounds(biped, Phi[ie], ia, ib)
+                L2, L3 = _bounds(P[4:, ie], ia, ib, lengths)
                 cert = certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3)
         else:
-            L2, L3 = _curvature_bounds(biped, Phi[ie], ia, ib)
+            L2, L3 = _bounds(P[4:, ie], ia, ib, lengths)
             cert = certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3)
         keep = ~cert
         ie, ia, ib, iga, igb, i1a, i1b = (x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b))
