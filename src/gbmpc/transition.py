@@ -790,54 +790,78 @@ def _invariance(biped, A, h, is_L, pre, samples, touch_tol, max_depth, collect):
             G1[:, :-1].ravel(),
             G1[:, 1:].ravel(),
         )
-    live = code[rows] == 0
-    rl = rows[live]
-    ie = np.repeat(rl, n)
-    ia, ib = tg[live, :-1].ravel(), tg[live, 1:].ravel()
-    iga, igb = G[live, :-1].ravel(), G[live, 1:].ravel()
-    i1a, i1b = G1[live, :-1].ravel(), G1[live, 1:].ravel()
 
-    def certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3):
+    def certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3, col=None):
+        """Certified intervals; per-edge values by ie, or by the (K, 1) columns ``col``."""
+        if col is None:
+            ce, st, et, cc, g2a, g2b, he = (
+                x[ie] for x in (ceps, start_touch, end_touch, c, g2s, g2e, h)
+            )
+        else:
+            ce, st, et, cc, g2a, g2b, he = col
         d = ib - ia
-        ce = ceps[ie]
         q2 = L2 * d**2
         cert = np.minimum(iga, igb) - q2 / 8.0 > ce
         cert |= np.minimum(iga, iga + i1a * d - 0.5 * q2) > ce
         cert |= np.minimum(igb, igb - i1b * d - 0.5 * q2) > ce
-        st, et = start_touch[ie], end_touch[ie]
         if st.any() or et.any():
             q3 = L3 * d**2 / 6.0
             open_l = st & (ia == 0.0)
-            ql = i1a + 0.5 * g2s[ie] * d - q3
-            cert |= open_l & (iga >= c[ie]) & (i1a >= 0) & (ql > 0)
-            open_r = et & (ib == h[ie])
-            qr = -i1b + 0.5 * g2e[ie] * d - q3
-            cert |= open_r & (igb >= c[ie]) & (i1b <= 0) & (qr > 0)
+            ql = i1a + 0.5 * g2a * d - q3
+            cert |= open_l & (iga >= cc) & (i1a >= 0) & (ql > 0)
+            open_r = et & (ib == he)
+            qr = -i1b + 0.5 * g2b * d - q3
+            cert |= open_r & (igb >= cc) & (i1b <= 0) & (qr > 0)
         return cert
+
+    # Level 0 on the (edges, intervals) grid of the live edges, with per-edge bounds over
+    # [0, h] (cheap); local bounds once refining.
+    live = code[rows] == 0
+    rl = rows[live]
+    if not live.all():
+        tg, G, G1 = tg[live], G[live], G1[live]
+    L2g, L3g = _bounds(P[4:, rl], np.zeros(rl.size), h[rl], lengths)
+    col = tuple(x[rl, None] for x in (ceps, start_touch, end_touch, c, g2s, g2e, h))
+    cert = certify(
+        None,
+        tg[:, :-1],
+        tg[:, 1:],
+        G[:, :-1],
+        G[:, 1:],
+        G1[:, :-1],
+        G1[:, 1:],
+        L2g[:, None],
+        L3g[:, None],
+        col,
+    )
+    r, j = np.nonzero(~cert)  # row-major: edge by edge, intervals in time order
+    ie = rl[r]
+    ia, ib, iga, igb, i1a, i1b = (
+        tg[r, j],
+        tg[r, j + 1],
+        G[r, j],
+        G[r, j + 1],
+        G1[r, j],
+        G1[r, j + 1],
+    )
+    if not collect and ie.size:  # second chance with local bounds before splitting
+        L2, L3 = _bounds(P[4:, ie], ia, ib, lengths)
+        keep = ~certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3)
+        ie, ia, ib, iga, igb, i1a, i1b = (x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b))
 
     frac = np.arange(1, _SPLIT) / _SPLIT
     for depth in range(int(max_depth) + 1):
-        alive = code[ie] == 0
-        if not alive.all():
-            ie, ia, ib, iga, igb, i1a, i1b = (x[alive] for x in (ie, ia, ib, iga, igb, i1a, i1b))
-        if ie.size == 0:
-            break
-        if depth == 0:  # per-edge bounds over [0, h] (cheap); local bounds once refining
-            L2g, L3g = _bounds(P[4:, rl], np.zeros(rl.size), h[rl], lengths)
-            pos = np.repeat(np.arange(rl.size), n)
-            cert = certify(ie, ia, ib, iga, igb, i1a, i1b, L2g[pos], L3g[pos])
-            if not collect:  # second chance with local bounds before splitting
-                keep = ~cert
-                ie, ia, ib, iga, igb, i1a, i1b = (x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b))
-                if ie.size == 0:
-                    break
-                L2, L3 = _bounds(P[4:, ie], ia, ib, lengths)
-                cert = certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3)
-        else:
+        if depth > 0:
+            alive = code[ie] == 0
+            if not alive.all():
+                ie, ia, ib, iga, igb, i1a, i1b = (
+                    x[alive] for x in (ie, ia, ib, iga, igb, i1a, i1b)
+                )
+            if ie.size == 0:
+                break
             L2, L3 = _bounds(P[4:, ie], ia, ib, lengths)
-            cert = certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3)
-        keep = ~cert
-        ie, ia, ib, iga, igb, i1a, i1b = (x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b))
+            keep = ~certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3)
+            ie, ia, ib, iga, igb, i1a, i1b = (x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b))
         if ie.size == 0:
             break
         if depth == max_depth:
