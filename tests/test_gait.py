@@ -39,8 +39,8 @@ GAITS = ROOT / "gaits"
 # waypoints by gbmpc.cost), speed [m/s].  Tolerance: 1e-6 relative (the waypoints are stored
 # exactly; only the dynamics kernels' rounding enters).
 REGRESSION = {
-    "slow": (-2736.9137936398547, 3195.794508367804, 0.6268513260275516),
-    "fast": (-6902.799816476512, 4814.211545754333, 0.7159650646889412),
+    "slow": (-2732.1364327493193, 1575.3722577778403, 0.653966010317776),
+    "fast": (-6779.122035444905, -1323.1140393470105, 0.718427464066491),
     "slow_paper": (337428.20885084965, -9501.773908198558, 0.3463251921150697),
     "fast_paper": (327847.0833540564, -19082.899404991767, 0.3463251921150697),
 }
@@ -349,10 +349,13 @@ def test_metrics_reported(slow):
         assert key in m, key
     o = m["optimiser"]
     assert o["refined_not_worse"]
+    # "not worse" among feasible points: a Nelder-Mead point that violates the constraints on
+    # the grid is no reference for the refined (feasible) one
     assert (
         o["J_refined"] is None
         or o["J_refined"] <= o["J_nelder_mead"] + 1e-9
         or (o["chosen"] == "nelder-mead")
+        or not o.get("nelder_mead_grid_feasible", True)
     )
 
 

@@ -64,8 +64,8 @@ def summarise(name, g):
     )
 
 
-def optimise_profile(biped, profile, outdir, continuation=True):
-    from gbmpc.gait import GaitDesign, consistency_check, cycle_cost
+def optimise_profile(biped, profile, outdir, continuation=True, warm_dir=None):
+    from gbmpc.gait import Gait, GaitDesign, consistency_check, cycle_cost
 
     suffix = "" if profile == "physical" else "_paper"
     strict = profile == "physical"
@@ -76,7 +76,11 @@ def optimise_profile(biped, profile, outdir, continuation=True):
     gaits, walls = {}, {}
     for name, d in designs.items():
         t0 = time.perf_counter()
-        gaits[name] = run_one(biped, d, f"{profile}:{name}", strict=strict)
+        warm = None
+        if warm_dir is not None and (Path(warm_dir) / f"{name}{suffix}.json").exists():
+            # warm start (continuation) from a previous gait: extra starts, guess kept
+            warm = Gait.from_json(str(Path(warm_dir) / f"{name}{suffix}.json"))
+        gaits[name] = run_one(biped, d, f"{profile}:{name}", initial=warm, strict=strict)
         walls[name] = time.perf_counter() - t0
         print(summarise(name, gaits[name]), flush=True)
     if continuation:
@@ -275,6 +279,10 @@ def main(argv=None) -> int:
         help="recompute the metrics of the gaits in --out-dir (no optimisation)",
     )
     ap.add_argument("--figures", help="write the sweep and Fig. 4 figures to this folder")
+    ap.add_argument(
+        "--warm-from",
+        help="also start each gait from <dir>/<name>.json (e.g. gaits/): continuation",
+    )
     a = ap.parse_args(argv)
     biped = Biped()
     if a.figures:
@@ -301,7 +309,9 @@ def main(argv=None) -> int:
     outdir.mkdir(parents=True, exist_ok=True)
     profiles = ("physical", "paper") if a.profile == "both" else (a.profile,)
     for p in profiles:
-        optimise_profile(biped, p, outdir, continuation=not a.no_continuation)
+        optimise_profile(
+            biped, p, outdir, continuation=not a.no_continuation, warm_dir=a.warm_from
+        )
     stand_still(biped).to_json(outdir / "stand.json")
     return 0
 

@@ -112,6 +112,7 @@ _ANKLE_U = {"L": 4, "R": 5}  # index of the stance ankle torque in u
 _SIDE = {"L": "l", "R": "r"}
 _METHODS = ("DOP853", "Radau", "RK45", "RK23", "BDF", "LSODA")
 _PROFILES = ("physical", "paper")
+_MAX_STEP = 2e-3  # [s] largest solver step (continuous control, events)
 _ON_GROUND = 1e-9  # a swing ankle this close to the ground counts as on it (no touchdown yet)
 _NOLIFT_TOL = 1e-12  # below the ground by this much before the foot has lifted: no lift
 
@@ -992,7 +993,11 @@ class _Sim:
         fns = [e[0] for e in evs]
         kw = {}
         if self.method not in ("LSODA",) and self.h_last is not None:
-            kw["first_step"] = min(self.h_last, t1 - t0)
+            kw["first_step"] = min(self.h_last, t1 - t0, _MAX_STEP)
+        # A high-order solver takes 0.1-s steps along a tracked cubic; bounded steps keep the
+        # event functions (touchdown, falls) sampled finely enough for a controller whose law
+        # changes at waypoint times (a sign change across one huge step was seen missed).
+        kw["max_step"] = _MAX_STEP
         sol = solve_ivp(
             seg.rhs,
             (t0, t1),
