@@ -723,8 +723,7 @@ def _invariance(biped, A, h, is_L, pre, samples, touch_tol, max_depth, collect):
     """
     k = h.shape[0]
     n = int(samples)
-    Phi = A @ _LINKS.T  # (k, 4 coeffs, 4 links): cubic coefficients of the link angles
-    P = np.ascontiguousarray(Phi.reshape(k, 16).T)
+    P = _link_coeffs(A)
     sgn = np.where(is_L, 1.0, -1.0)
     lengths = _link_lengths(biped).tolist()
     kappa = tuple((np.array([-1.0, -1.0, 1.0, 1.0]) * lengths).tolist())
@@ -885,6 +884,17 @@ def _invariance(biped, A, h, is_L, pre, samples, touch_tol, max_depth, collect):
 
     brackets = tuple(np.concatenate(x) for x in (br_e, br_a, br_b)) if collect else None
     return _Invariance(code, gs, ge, ds, de, start_touch, end_touch, brackets, P, sgn, kappa)
+
+
+def _link_coeffs(A):
+    """Cubic coefficients of the link angles (``A @ _LINKS.T``) as rows P (16, k), 4 i + l."""
+    At = np.ascontiguousarray(A.transpose(1, 2, 0))  # (4 coeffs, 5 joints, k)
+    P = np.empty((4, 4, A.shape[0]))
+    np.subtract(At[:, 1], At[:, 0], out=P[:, 0])  # thigh l: q1 - q0
+    np.subtract(P[:, 0], At[:, 3], out=P[:, 1])  # shank l: q1 - q0 - q3
+    np.subtract(At[:, 2], At[:, 0], out=P[:, 2])  # thigh r: q2 - q0
+    np.subtract(P[:, 2], At[:, 4], out=P[:, 3])  # shank r: q2 - q0 - q4
+    return P.reshape(16, -1)
 
 
 def _mask(k, idx):
