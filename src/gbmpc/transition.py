@@ -767,11 +767,12 @@ def _invariance(biped, A, h, is_L, pre, samples, touch_tol, max_depth, collect):
     hr = h[rows]
     tg = (np.arange(n + 1) / n)[None, :] * hr[:, None]
     tg[:, -1] = hr  # exact endpoint
-    gi, g1i, _ = _heights(P[:, rows, None], sgn[rows, None], kappa, tg[:, 1:-1], 1)
+    # g' on the grid only when collecting (brackets); else only where the chord bound fails.
+    gi, g1i, _ = _heights(P[:, rows, None], sgn[rows, None], kappa, tg[:, 1:-1], int(collect))
     low = (gi <= ceps[rows, None]).any(axis=1)
     fail(_mask(k, rows[low]), _WITNESS)
     G = np.concatenate([gs[rows, None], gi, ge[rows, None]], axis=1)
-    G1 = np.concatenate([ds[rows, None], g1i, de[rows, None]], axis=1)
+    G1 = np.concatenate([ds[rows, None], g1i, de[rows, None]], axis=1) if collect else None
 
     br_e, br_a, br_b = [], [], []
 
@@ -818,35 +819,31 @@ def _invariance(biped, A, h, is_L, pre, samples, touch_tol, max_depth, collect):
     live = code[rows] == 0
     rl = rows[live]
     if not live.all():
-        tg, G, G1 = tg[live], G[live], G1[live]
+        tg, G = tg[live], G[live]
+        G1 = G1[live] if collect else None
     L2g, L3g = _bounds(P[4:, rl], np.zeros(rl.size), h[rl], lengths)
-    col = tuple(x[rl, None] for x in (ceps, start_touch, end_touch, c, g2s, g2e, h))
-    cert = certify(
-        None,
-        tg[:, :-1],
-        tg[:, 1:],
-        G[:, :-1],
-        G[:, 1:],
-        G1[:, :-1],
-        G1[:, 1:],
-        L2g[:, None],
-        L3g[:, None],
-        col,
-    )
-    r, j = np.nonzero(~cert)  # row-major: edge by edge, intervals in time order
-    ie = rl[r]
-    ia, ib, iga, igb, i1a, i1b = (
-        tg[r, j],
-        tg[r, j + 1],
-        G[r, j],
-        G[r, j + 1],
-        G1[r, j],
-        G1[r, j + 1],
-    )
-    if not collect and ie.size:  # second chance with local bounds before splitting
-        L2, L3 = _bounds(P[4:, ie], ia, ib, lengths)
-        keep = ~certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3)
+    ta, tb, Ga, Gb = tg[:, :-1], tg[:, 1:], G[:, :-1], G[:, 1:]
+    if collect:
+        col = tuple(x[rl, None] for x in (ceps, start_touch, end_touch, c, g2s, g2e, h))
+        args = (ta, tb, Ga, Gb, G1[:, :-1], G1[:, 1:], L2g[:, None], L3g[:, None], col)
+        r, j = np.nonzero(~certify(None, *args))  # row-major: edge by edge, in time order
+        ie = rl[r]
+        ia, ib, iga, igb = ta[r, j], tb[r, j], Ga[r, j], Gb[r, j]
+        i1a, i1b = G1[r, j], G1[r, j + 1]
+    else:
+        # The chord bound needs g alone; g' only at the ends of the intervals it fails on.
+        chord = np.minimum(Ga, Gb) - L2g[:, None] * (tb - ta) ** 2 / 8.0 > ceps[rl, None]
+        r, j = np.nonzero(~chord)
+        ie = rl[r]
+        ia, ib, iga, igb = ta[r, j], tb[r, j], Ga[r, j], Gb[r, j]
+        g1ab = _heights(P[:, np.tile(ie, 2)], np.tile(sgn[ie], 2), kappa, np.r_[ia, ib], 1)[1]
+        i1a, i1b = g1ab[: ie.size], g1ab[ie.size :]
+        keep = ~certify(ie, ia, ib, iga, igb, i1a, i1b, L2g[r], L3g[r])
         ie, ia, ib, iga, igb, i1a, i1b = (x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b))
+        if ie.size:  # second chance with local bounds before splitting
+            L2, L3 = _bounds(P[4:, ie], ia, ib, lengths)
+            keep = ~certify(ie, ia, ib, iga, igb, i1a, i1b, L2, L3)
+            ie, ia, ib, iga, igb, i1a, i1b = (x[keep] for x in (ie, ia, ib, iga, igb, i1a, i1b))
 
     frac = np.arange(1, _SPLIT) / _SPLIT
     for depth in range(int(max_depth) + 1):
