@@ -100,6 +100,44 @@ def _cmd_demo(args) -> int:
     sc = PaperScenario(law=args.law, rate=args.rate if args.rate > 0 else None)
     res = run_paper_scenario(graph, sc, biped=biped)
     summary = res.summary()
+    if not args.no_compare:
+        # the same run under every law (and the paper's law at a higher rate), no figures
+        rows = []
+        for law, rate in (
+            ("paper", 1000.0),
+            ("paper", 5000.0),
+            ("reanchor", 1000.0),
+            ("pd", 1000.0),
+        ):
+            if law == sc.law and rate == sc.rate:
+                r = res
+            else:
+                r = run_paper_scenario(graph, PaperScenario(law=law, rate=rate), biped=biped)
+            sm = r.summary()
+            rows.append(
+                {
+                    "law": law,
+                    "rate_hz": rate,
+                    **{
+                        k: sm["run"][k]
+                        for k in (
+                            "fell",
+                            "failure",
+                            "steps",
+                            "distance_m",
+                            "steps_per_motion",
+                            "torque_cost",
+                        )
+                    },
+                    "update_us_median": sm["controller"]["update_us_median"],
+                }
+            )
+            print(
+                f"      law {law:8s} {rate:6.0f} Hz: "
+                f"{'FELL (' + str(sm['run']['failure']) + ')' if sm['run']['fell'] else 'walked'}"
+                f", {sm['run']['steps']} steps, {sm['run']['distance_m']:.2f} m"
+            )
+        summary["laws"] = rows
     print("[3/3] figures, animation and summary")
     summary["files"] = res.figures(out, gif=not args.no_gif)
     summary["transition_example"] = _transition_demo(biped, out)
@@ -210,7 +248,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--graph", default="graphs/paper.npz", help="graph file (built if missing)")
     p.add_argument("--strict", action="store_true", help="exit with status 3 if the robot falls")
     p.add_argument("--config", default="configs/paper.toml", help="graph spec to build from")
-    p.add_argument("--law", default="paper", choices=("paper", "reanchor", "pd"))
+    p.add_argument(
+        "--law",
+        default="reanchor",
+        choices=("paper", "reanchor", "pd"),
+        help="feedback law of the headline run (paper = III-F alone)",
+    )
+    p.add_argument("--no-compare", action="store_true", help="skip the run under each law")
     p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]; 0 = continuous")
     p.set_defaults(func=_cmd_demo)
     p = sub.add_parser("gait", help="optimise a gait cycle (III-D) and save it as JSON")

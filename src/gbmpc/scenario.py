@@ -332,7 +332,8 @@ def run_paper_scenario(
         Initial state (default: exactly the stand-still node).
     pushes : sequence of gbmpc.simulate.Push
     t_final : float, optional
-        Simulated time [s]; default: stand_time + 1.4 s per commanded step + settle_time.
+        Simulated time [s]; default: stand_time + 1.1 s per commanded step (plus 4 steps to
+        come to rest) + settle_time.
     """
     sc = scenario if scenario is not None else PaperScenario()
     missing = [m for m in (sc.stand_motion, *sc.sequence) if m not in graph.subgraphs]
@@ -351,7 +352,7 @@ def run_paper_scenario(
     ctl = GraphController(graph, biped, sc.stand_motion, sc.law)
     ctl.reset(start, mode0)
     n_walk = sc.steps_per_phase * max(1, len(sc.sequence) - 1)
-    tf = t_final if t_final is not None else sc.stand_time + 1.4 * (n_walk + 4) + sc.settle_time
+    tf = t_final if t_final is not None else sc.stand_time + 1.1 * (n_walk + 4) + sc.settle_time
     n_max = int((tf * (sc.rate or 2000.0)) * 1.2) + 1000
     drv = _Driver(ctl, sc, n_max)
     if sc.rate is None:
