@@ -25,8 +25,12 @@ generated closed-form batch kernels of ``gbmpc.kernels``), 1e4 random mode-L edg
 
 * ``midpoint_cost``: 1.5 µs per edge;
 * ``exact_cost`` (8 Gauss--Legendre nodes): 15 µs per edge;
-* ``mode_invariance``: 40--85 µs per edge with ``samples=64``, 17--23 µs with ``samples=16``
-  (the verdict is certified either way; fewer samples only move work to the refinement);
+* ``mode_invariance``: 14--17 µs per edge with ``samples=64``, 7--8 µs with ``samples=16``
+  (the verdict is certified either way; fewer samples only move work to the refinement;
+  most of the time goes into locating the local minima for ``min_height``);
+* the verdict alone (``_mode_invariance_ok``, used by the graph build): 4 µs per edge with
+  ``samples=64``, 1.7 µs with ``samples=16`` (2--3 µs on the candidate sets of
+  ``benchmarks/bench_graph.py``, where ~40 % of the candidates fail);
 * ``InterWaypointController.input``: 7 µs per call (``realtime_input``, which validates
   and rebuilds the cubic each call, ~100 µs).
 """
@@ -58,8 +62,9 @@ __all__ = [
 MEASURED: dict[str, float] = {
     "midpoint_cost": 1.5,
     "exact_cost_8_nodes": 15.0,
-    "mode_invariance_64_samples": 85.0,
-    "mode_invariance_16_samples": 23.0,
+    "mode_invariance_64_samples": 17.0,
+    "mode_invariance_16_samples": 8.0,
+    "mode_invariance_verdict_16_samples": 1.7,
     "InterWaypointController.input": 7.3,
 }
 
@@ -624,9 +629,21 @@ def _mode_invariance_ok(
 ) -> np.ndarray:
     """Only the verdict ``mode_invariance(...).ok`` (k,) bool, without the diagnostics.
 
-    The same certified check as :func:`mode_invariance` (same rules, bounds and witnesses),
-    but edges that already fail are not refined further and the local minima are not located,
-    so it is several times faster (the graph build calls it on every candidate edge).
+    The same certified check as :func:`mode_invariance` (same rules, bounds, witnesses and
+    ``eps_g``), organised for speed (the graph build calls it on every candidate edge):
+
+    * an edge that fails an endpoint rule is not sampled; the interior is first sampled at
+      every (samples // 4)-th grid time with g alone (one cos per link), and an edge with a
+      witness there is dropped before the full grid;
+    * on the grid only g is computed; the chord bound needs nothing else, and g' is evaluated
+      only at the ends of the (few) intervals the chord bound does not certify;
+    * before the first split, intervals are re-checked with local curvature bounds;
+    * the local minima are not located (no ``min_height``).
+
+    The verdicts are those of :func:`mode_invariance` with the same arguments, except that an
+    edge that ``mode_invariance`` fails only because ``max_depth`` runs out ("clearance not
+    certified") may be certified here (by the extra local-bound check; with the default
+    ``max_depth`` this needs a clearance within ~1e-13 m of the ground).
     Arguments as in :func:`mode_invariance`.
     """
     x0, x1, h, _ = _as_edges(x0, x1, h)

@@ -3,13 +3,15 @@
 A candidate ``(i, j, h)`` runs in the source's mode ``I = modes[i]``; it is considered when
 ``i`` is not pre-impact (a pre-impact node's only edge is its impact edge), ``j`` is not
 post-impact (entered only through its impact edge) and ``modes[j] == I``.  It is kept when
-the cubic is mode-invariant (``gbmpc.transition.mode_invariance``, ``pre_impact_end`` when
-``j`` is pre-impact).  Kept edges get their midpoint and/or exact transition cost, the progress
-(eq. 15) and contact margins from ``Biped.ground_reaction_batch`` on ``margin_samples``
-equispaced points of the cubic (ends included).  Then the forced edges are appended: the
-self-loops (stand-still, ``(i, i, h)``, kept whatever the mode-invariance check says, with
-costs and margins evaluated like any edge) and the impact edges (h = 0, cost 0, Pr = 0,
-margins NaN).
+the cubic is mode-invariant (the certified check of ``gbmpc.transition.mode_invariance``,
+``pre_impact_end`` when ``j`` is pre-impact; the build uses its verdict-only form
+``_mode_invariance_ok``, same rules and certificate, without the min-height diagnostics,
+``samples=16`` by default).  Only kept edges get their midpoint and/or exact transition
+cost, the progress (eq. 15) and contact margins from ``Biped.ground_reaction_batch`` on
+``margin_samples`` equispaced points of the cubic (ends included).  Then the forced edges
+are appended: the self-loops (stand-still, ``(i, i, h)``, kept whatever the mode-invariance
+check says, with costs and margins evaluated like any edge) and the impact edges (h = 0,
+cost 0, Pr = 0, margins NaN).
 
 Candidates are cut into fixed chunks (``chunk_size``) that are evaluated in process, by a
 ``ProcessPoolExecutor`` with ``workers`` processes (spawn context), or on a dask.distributed
@@ -157,7 +159,9 @@ def build_edges(
     self_loops : sequence of (node, h) — forced self-loops (stand-still).
     costs : which transition costs to compute ("midpoint", "exact"); the others stay NaN.
     R : (6, 6) input weight or None (identity).
-    samples, margin_samples, exact_nodes : accuracy options (see gbmpc.transition).
+    samples, margin_samples, exact_nodes : accuracy options (see gbmpc.transition);
+        ``samples`` only changes the speed of the certified mode-invariance check (16 is
+        about the fastest), not its verdicts.
     chunk_size : candidates per chunk (the unit of parallel work).
     workers : None / 1 = in process; K > 1 = ProcessPoolExecutor with K processes.
     cluster : a ``dask.distributed.Client`` (takes precedence over ``workers``).
