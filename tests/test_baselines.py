@@ -138,6 +138,8 @@ def test_closed_loop_first_step(biped, slow, stand):
     assert tr.distance > 0.2
     st = ctl.solve_stats()
     assert st["solves"] > 5
+    # the touchdown lands on schedule (it must not recede with every re-solve near it)
+    assert abs(tr.events[0].t - slow.T) < 0.03, (tr.events[0].t, slow.T)
 
 
 def test_online_dp_matches_graph_controller():

@@ -36,7 +36,11 @@ Formulation choices (each to keep the exact Hessian small and the solve fast):
 Closed loop: :class:`NMPCController` has the simulator's controller protocol (``update(t, x)``,
 ``on_impact(t, x_plus, new_mode)``), the same ``set_motion(name)`` / ``reset(x0)`` as
 ``GraphController``, re-solves every ``period`` seconds and plays the planned inputs back in
-between (zero-order hold on the collocation intervals).
+between (zero-order hold on the collocation intervals). Within ``t_rem_min`` of the scheduled
+touchdown the last plan (which lands on schedule) is played back to the touchdown instead of
+being re-solved: a re-solve would clamp the rest of the step to ``t_rem_min`` and push the
+touchdown that far ahead again at every re-solve (the touchdown recedes, the foot lands late and
+the impact throws the robot).
 """
 
 from __future__ import annotations
@@ -216,7 +220,10 @@ class NMPCOptions:
     qd_max : float
         Joint rate bound [rad/s].
     t_rem_min : float
-        The rest of a step is never planned shorter than this [s] (a late touchdown).
+        The rest of a step is never planned shorter than this [s]. Closer to the scheduled
+        touchdown than this, the controller does not re-solve but plays its last plan (which
+        lands on schedule) to the touchdown; only past the plan's end (a late touchdown) is
+        the rest of the step clamped to ``t_rem_min``.
     jit : bool
         Compile the NLP with gcc (cached by hash) instead of the CasADi virtual machine.
     jit_flags : str
@@ -873,6 +880,7 @@ class NMPCController:
         self._next_solve = -np.inf
         self._last_ok = False
         self.fallbacks = 0
+        self.holds = 0
         self.solves: list[dict] = []
 
     def on_impact(self, t: float, x_plus, new_mode: str) -> None:
@@ -909,6 +917,12 @@ class NMPCController:
         N = opt.intervals
         z0 = _stance(x, self.mode)
         m = self.motions[self.motion]
+        if self._freeze_touchdown(t, m):
+            # Too close to the scheduled touchdown: the current plan (which lands at the
+            # scheduled time) is played back to the touchdown instead of being re-solved.
+            self.holds += 1
+            self._next_solve = t + opt.period
+            return
         if m.kind == "walk":
             if self.standing:
                 self.standing = False
@@ -993,6 +1007,23 @@ class NMPCController:
         self._dt = res.dt
         self._t_plan = t
 
+    def _freeze_touchdown(self, t: float, m: Motion) -> bool:
+        """True if the touchdown is less than ``t_rem_min`` ahead and the current plan of
+        this step (successful, not yet played out) lands then.
+
+        A re-solve there would have to clamp the rest of the step to ``t_rem_min`` and so
+        push the touchdown ``t_rem_min`` ahead again at every re-solve: the foot never
+        lands on time (the touchdown recedes) and the late impact throws the robot.
+        """
+        if self.standing or self._plan is None or not self._last_ok:
+            return False
+        wm = m if m.kind == "walk" else self._walk_motion
+        if wm is None or self._t_plan < self.t_step - 1e-12:
+            return False
+        t_rem = wm.T - (t - self.t_step)
+        t_end = self._t_plan + len(self._plan) * self._dt
+        return t_rem < self.options.t_rem_min and t < t_end - 1e-9
+
     def _rest_guess(self, pr: NMPCProblem, m: Motion) -> np.ndarray:
         w = np.zeros(pr.n_w)
         u = np.linalg.solve(pr.model.B, np.array(pr.model.inv_dyn(m.x_c[:5], 0, 0)).ravel())
@@ -1014,6 +1045,7 @@ class NMPCController:
             "mean_iterations": float(np.mean([s["iterations"] for s in self.solves])),
             "failures": int(sum(not s["success"] for s in self.solves)),
             "fallbacks": int(self.fallbacks),
+            "touchdown_holds": int(self.holds),
         }
 
 
