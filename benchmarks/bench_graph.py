@@ -99,12 +99,18 @@ def gait_states(biped, n, seed=0):
     return X, np.array(modes), np.array(["regular"] * n)
 
 
-def _timed(f, repeats):
-    times, out = [], None
+def _timed(f, repeats, cpu=None):
+    """Result, best and median wall time over the repeats (and the best CPU time of this
+    process in ``cpu["s"]`` if given: robust to other jobs on the shared cores)."""
+    times, cpus, out = [], [], None
     for _ in range(repeats):
+        c = time.process_time()
         t = time.perf_counter()
         out = f()
         times.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
+    if cpu is not None:
+        cpu["s"] = min(cpus)
     return out, min(times), float(np.median(times))
 
 
@@ -119,14 +125,16 @@ def bench_edges(X, modes, kinds, T, chunk_size, repeats, workers_list=(1, 2), la
     for name, costs in (("midpoint", ("midpoint",)), ("midpoint_and_exact", ("midpoint", "exact"))):
         ref = None
         for w in tqdm(workers_list, desc=f"edges {label} {name}", leave=False):
+            cpu = {}
             E, best, med = _timed(
                 lambda w=w, costs=costs: build_edges(
                     biped, X, modes, kinds, T, costs=costs, chunk_size=chunk_size, workers=w
                 ),
                 repeats if w == 1 else max(1, repeats - 1),
+                cpu,
             )
             ref = E if ref is None else ref
-            res[f"{name}_workers_{w}"] = {
+            r = {
                 "time_s_min": best,
                 "time_s_median": med,
                 "candidates_per_s": n_cand / best,
@@ -134,6 +142,11 @@ def bench_edges(X, modes, kinds, T, chunk_size, repeats, workers_list=(1, 2), la
                 "kept_edges_per_s": len(E) / best,
                 "bit_identical_to_serial": E == ref,
             }
+            if w == 1:  # CPU time of the serial run (unaffected by other jobs' load)
+                r["cpu_s_min"] = cpu["s"]
+                r["candidates_per_cpu_s"] = n_cand / cpu["s"]
+                r["kept_edges_per_cpu_s"] = len(E) / cpu["s"]
+            res[f"{name}_workers_{w}"] = r
     return res
 
 
@@ -149,6 +162,7 @@ def bench_mode_invariance(X, modes, kinds, T, chunk_size, repeats):
     chunks = [slice(a, a + cs) for a in range(0, len(src), cs)]
     out = {}
     for s in (16, 64):
+        cpu = {}
         _, best, _ = _timed(
             lambda s=s: [
                 _mode_invariance_ok(
@@ -157,16 +171,21 @@ def bench_mode_invariance(X, modes, kinds, T, chunk_size, repeats):
                 for c in chunks
             ],
             repeats,
+            cpu,
         )
         out[f"verdict_only_samples_{s}_us_per_edge"] = best / len(src) * 1e6
+        out[f"verdict_only_samples_{s}_cpu_us_per_edge"] = cpu["s"] / len(src) * 1e6
+    cpu = {}
     _, best, _ = _timed(
         lambda: [
             mode_invariance(biped, X[src[c]], X[dst[c]], h[c], modes[src[c]], pre[c])
             for c in chunks
         ],
         repeats,
+        cpu,
     )
     out["full_diagnostics_samples_64_us_per_edge"] = best / len(src) * 1e6
+    out["full_diagnostics_samples_64_cpu_us_per_edge"] = cpu["s"] / len(src) * 1e6
     return out
 
 
@@ -222,9 +241,10 @@ def main(argv=None):
             "keep_policy=True also stores the int32 N x |X| argmin table. Edge evaluation "
             "(build_edges, default samples=16, margin_samples=5, exact_nodes=8): candidates "
             "X x X x T (same mode) per second and kept (mode-invariant) edges per second, "
-            "time_s_min = best of the repeats; each includes the mode-invariance certificate "
-            "on every candidate, then for the kept edges the midpoint cost "
-            "('midpoint_workers_*') or the midpoint and the exact cost "
+            "time_s_min = best wall time of the repeats (cpu_s_min: best CPU time of the "
+            "serial run, robust to the load of other jobs); each includes the "
+            "mode-invariance certificate on every candidate, then for the kept edges the "
+            "midpoint cost ('midpoint_workers_*') or the midpoint and the exact cost "
             "('midpoint_and_exact_workers_*'), progress and contact margins. 'random': "
             "random states (as before); 'gait_neighbourhood': states around the slow/fast "
             "gait waypoints. workers=2 includes spawning the processes (spawn context). "
