@@ -89,3 +89,36 @@ def test_paper_law_at_1khz_falls_and_at_5khz_walks(graph):
     r5 = run_paper_scenario(graph, PaperScenario(law="paper", rate=5000.0), biped=BIPED)
     assert not r5.trajectory.fell
     assert r5.trajectory.steps == 10
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "law, disturbance",
+    [
+        ("reanchor", "offset"),  # 0.005 rad on every joint at the start (0.01 rad falls)
+        ("reanchor", "push"),  # +5 N s on the torso at t = 2.3 s, in the slow phase
+        ("reanchor", "mass-10%"),  # torso 18 kg in the simulated robot only
+        ("pd", "mass+10%"),  # torso 22 kg in the simulated robot only
+    ],
+)
+def test_scenario_survives_the_stated_disturbances(graph, law, disturbance):
+    """The disturbances the README states the run survives (README, 'Disturbances')."""
+    from gbmpc import BipedParams
+    from gbmpc.simulate import Push
+
+    kw = {}
+    if disturbance == "offset":
+        s = int(np.flatnonzero(graph.names == "stand.a")[0])
+        x0 = graph.states[s].copy()
+        x0[:5] += 0.005 * np.array([1.0, -1.0, 1.0, 1.0, -1.0])
+        kw["x0"] = x0
+    elif disturbance == "push":
+        kw["pushes"] = [Push(2.3, 5.0)]
+    else:
+        m_body = 18.0 if disturbance == "mass-10%" else 22.0
+        kw["sim_biped"] = Biped(BipedParams(m_body=m_body))
+    r = run_paper_scenario(graph, PaperScenario(law=law, rate=1000.0), biped=BIPED, **kw)
+    tr = r.trajectory
+    assert not tr.fell, (tr.failure, tr.failure_detail)
+    assert tr.steps == 10
+    assert all(ev.impulse[1] > 0 for ev in tr.events)
