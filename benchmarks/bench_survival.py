@@ -5,7 +5,8 @@ For the slow and fast motions of the paper's graph, started on their own cycle (
 [N s] in the second step at 25 % and 75 % of it, and the largest torso-mass error (relative,
 simulated robot only) with which 4 touchdowns complete, by bisection (4 halvings of 40 N s and
 of 40 %; resolution 2.5 N s and 2.5 %; assumes survival is monotone in the size, which it need
-not be).  Writes benchmarks/results/survival.json.  Run: .venv/bin/python benchmarks/bench_survival.py
+not be).  Writes benchmarks/results/survival.json.
+Run: .venv/bin/python benchmarks/bench_survival.py
 """
 
 import json
