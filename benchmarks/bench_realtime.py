@@ -280,6 +280,12 @@ def main(argv=None) -> int:
     ap.add_argument("--stand-time", type=float, default=1.0)
     ap.add_argument("--settle-time", type=float, default=2.0)
     ap.add_argument("--profile", default="physical")
+    ap.add_argument(
+        "--law",
+        default="reanchor",
+        choices=("paper", "reanchor", "pd"),
+        help="GraphController / online-DP feedback law (the 1-kHz run walks with 'reanchor')",
+    )
     ap.add_argument("--intervals", type=int, default=None, help="NMPC intervals per step")
     ap.add_argument("--period", type=float, default=None, help="NMPC re-solve period [s]")
     ap.add_argument("--no-jit", action="store_true")
@@ -322,6 +328,7 @@ def main(argv=None) -> int:
             "t_final": t_final,
             "rate_hz": 1000.0,
             "profile": args.profile,
+            "graph_law": args.law,
             "gaits_sha256": {
                 f.name: __import__("hashlib").sha256(f.read_bytes()).hexdigest()[:16]
                 for f in sorted((ROOT / "gaits").glob("*.json"))
@@ -343,11 +350,11 @@ def main(argv=None) -> int:
                 if name == "graph":
                     from gbmpc.controller import GraphController
 
-                    ctl = GraphController(graph, biped, "stand", "paper")
+                    ctl = GraphController(graph, biped, "stand", args.law)
                 else:
                     from gbmpc.baselines.online_dp import OnlineDPController
 
-                    ctl = OnlineDPController(graph, biped, "stand", "paper")
+                    ctl = OnlineDPController(graph, biped, "stand", args.law)
                 ctl.reset(x0, mode0)
                 res["controllers"][name] = run_one(name, name, ctl, biped, x0, mode0, args, t_final)
             else:
@@ -401,6 +408,10 @@ def main(argv=None) -> int:
     else:
         notes.append("GraphController not run: no ratios")
     res["ratios"] = ratios
+    notes.append(
+        f"GraphController and online DP: law {args.law!r} at 1 kHz (zero-order hold), the rate "
+        "every controller runs at here."
+    )
     notes.append(
         "NMPC control update = one warm-started IPOPT solve (made every `period` s; the plan is "
         "played back in between); GraphController control update = one call at 1 kHz (cubic + "

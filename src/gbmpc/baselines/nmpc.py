@@ -40,7 +40,9 @@ between (zero-order hold on the collocation intervals). Within ``t_rem_min`` of 
 touchdown the last plan (which lands on schedule) is played back to the touchdown instead of
 being re-solved: a re-solve would clamp the rest of the step to ``t_rem_min`` and push the
 touchdown that far ahead again at every re-solve (the touchdown recedes, the foot lands late and
-the impact throws the robot).
+the impact throws the robot). After a stop, the swing to the stand-still posture is planned to
+a fixed rest time (``t_stand + T``, the horizon shrinking, with the step's clearance profile),
+then the posture is held over a receding horizon ``T`` long.
 """
 
 from __future__ import annotations
@@ -871,6 +873,9 @@ class NMPCController:
         self.standing = self._standing0
         self.stopping = False
         self.t_step = float(t0)
+        # when the robot began to stand after a walk (the rest is due T later); None: at rest
+        # from the start (the horizon recedes, T long)
+        self.t_stand: float | None = None
         self.steps = 0
         self._walk_motion = None
         self._raw: dict[int, dict] = {}
@@ -891,6 +896,7 @@ class NMPCController:
             self._raw[id(self.walk)] = self.walk.shift(self._raw[id(self.walk)])
         if self.stopping:
             self.standing, self.stopping = True, False
+            self.t_stand = float(t)
         self._last_ok = False  # the old plan is in the old stance frame: never fall back to it
         self._next_solve = -np.inf
 
@@ -939,8 +945,19 @@ class NMPCController:
             gamma, target, td, guide = m.gamma, m.x_c, True, m
         elif self.standing:
             pr = self.hold
-            dts = [m.T / N]
-            s0 = [1.0]  # no clearance profile while standing
+            if self.t_stand is not None and m.T - (t - self.t_stand) < opt.t_rem_min:
+                self.t_stand = None  # the rest is reached: hold it as from the start
+            t_rem, s0 = m.T, [1.0]  # at rest: a receding horizon T long, no clearance profile
+            if self.t_stand is not None:
+                # After a stop the trailing leg swings to the stand-still posture: the rest is
+                # due at t_stand + T (the horizon shrinks to it) and the swing keeps the step's
+                # clearance profile. (A target always T ahead and no clearance let the foot
+                # graze the ground, the cheapest torque: a spurious touchdown, the trailing
+                # foot not lifting.) Once the rest is due, the horizon recedes again (a short
+                # one is too weak to hold the posture: the robot drifts over).
+                t_rem = m.T - (t - self.t_stand)
+                s0 = [1.0 - t_rem / m.T]
+            dts = [t_rem / N]
             wts = [1.0]
             gamma, target, td, guide = 0.0, m.x_c, False, m
         else:  # finish the step, then come to rest at the stand-still posture
