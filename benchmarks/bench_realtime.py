@@ -259,7 +259,35 @@ def markdown(res: dict) -> str:
             f"| {fmt(cl['cost_per_m'], 0)} | {fmt(cl['abs_work_per_m'], 0)} | {cl['steps']} "
             f"| {cl['falls']}{' (' + cl['failure'] + ')' if cl['failure'] else ''} |"
         )
-    lines = ["# Real-time benchmark (benchmarks/bench_realtime.py)", "", *rows, ""]
+    sc = res.get("scenario", {})
+    head = ["# Real-time benchmark (benchmarks/bench_realtime.py)", ""]
+    if sc:
+        head += [
+            f"Scenario: stand {fmt(sc.get('stand_time'))} s → {' → '.join(sc['sequence'])}, "
+            f"{sc['steps_per_phase']} step(s) per walking phase, {fmt(sc.get('t_final'))} s "
+            f"simulated at {sc['rate_hz']:g} Hz ({sc['profile']} profile); GraphController "
+            f"law {sc.get('graph_law', 'paper')!r}; gaits (sha256[:16]) "
+            + ", ".join(
+                f"{k} {v}" for k, v in sc.get("gaits_sha256", {}).items() if "paper" not in k
+            )
+            + ".",
+            "",
+        ]
+        done = []
+        for name, r in res["controllers"].items():
+            if "error" in r:
+                continue
+            cl = r["closed_loop"]
+            ok = not cl["falls"]
+            done.append(
+                f"- {name}: {'completes the scenario' if ok else 'does not complete it'} "
+                f"({cl['steps']} steps, {fmt(cl['distance_m'], 2)} m, ∫uᵀu = "
+                f"{fmt(cl['cost_uRu'], 0)}"
+                + ("" if ok else f"; {cl['failure']} at t = {fmt(cl['fail_time'], 2)} s")
+                + ")"
+            )
+        head += [*done, ""]
+    lines = [*head, *rows, ""]
     if res.get("ratios"):
         lines.append("GraphController speed-up (baseline time / GraphController time):")
         lines.append("")
@@ -268,6 +296,12 @@ def markdown(res: dict) -> str:
         lines.append("")
     for n in res.get("notes", []):
         lines.append(f"- {n}")
+    la = res.get("machine", {}).get("load_avg_at_start")
+    if la:
+        lines.append(
+            f"- {res['machine'].get('cpus')} CPUs, load average at start "
+            f"{', '.join(f'{v:.2f}' for v in la)} (shared machine: times are indicative)."
+        )
     return "\n".join(lines) + "\n"
 
 
