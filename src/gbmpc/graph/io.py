@@ -185,7 +185,8 @@ class GraphSpec:
     cost : "midpoint" (J~*) or "exact" (∫ uᵀRu along the cubic).
     stand_still_h : float > 0 — time of the stand-still self-loop.
     mu : float > 0 — friction coefficient of the physical profile.
-    samples : int ≥ 2 — samples of the mode-invariance check per edge.
+    samples : int ≥ 2 — samples of the mode-invariance check per edge (the check is certified
+        between samples, so this sets speed, not the verdict; 16 is the fastest).
     margin_samples : int ≥ 2 — samples of the contact margins per edge.
     exact_nodes : int ≥ 1 — quadrature nodes of the exact cost.
     base_dir : str — directory relative gait paths are resolved against (TOML's directory).
@@ -199,7 +200,7 @@ class GraphSpec:
     cost: str = "midpoint"
     stand_still_h: float = 0.2
     mu: float = 1.0
-    samples: int = 64
+    samples: int = 16
     margin_samples: int = 5
     exact_nodes: int = 8
     base_dir: str = "."
