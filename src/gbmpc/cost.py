@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from gbmpc.model import IMPACTS, MODES, Biped, check_vector
-from gbmpc.transition import check_weight, exact_cost, midpoint_cost
+from gbmpc.transition import _as_edges, check_weight, exact_cost, midpoint_cost
 
 __all__ = ["COSTS", "progress", "edge_costs", "path_cost"]
 
@@ -112,27 +112,8 @@ def edge_costs(biped: Biped, x0, x1, h, mode, gamma, cost: str = "midpoint", R=N
     cost = _check_cost(cost)
     gamma = _check_gamma(gamma)
     R = check_weight(R)
-    a = check_vector(x0, "x0", 10, batch=True)
-    b = check_vector(x1, "x1", 10, batch=True)
-    try:
-        hh = np.asarray(h, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"h must be a real scalar or (k,) array, got {type(h).__name__}") from exc
-    if hh.ndim > 1:
-        raise ValueError(f"h must be a scalar or have shape (k,), got {hh.shape}")
-    if not np.all(np.isfinite(hh)):
-        raise ValueError(f"h must be finite, got {hh}")
-    batched = a.ndim == 2 or b.ndim == 2 or hh.ndim == 1
-    try:
-        shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1], hh.shape)
-    except ValueError as exc:
-        raise ValueError(
-            f"x0, x1 and h have incompatible batch sizes: {a.shape}, {b.shape}, {hh.shape}"
-        ) from exc
-    k = shape[0] if shape else 1
-    a = np.broadcast_to(np.atleast_2d(a), (k, 10))
-    b = np.broadcast_to(np.atleast_2d(b), (k, 10))
-    hh = np.broadcast_to(np.atleast_1d(hh), (k,))
+    a, b, hh, batched = _as_edges(x0, x1, h, positive_h=False)
+    k = hh.shape[0]
     m = _modes(mode, k, allow_impacts=True)
     flow = np.isin(m, np.array(MODES, dtype=object))
     if np.any(hh[flow] <= 0.0):

@@ -70,10 +70,11 @@ MEASURED: dict[str, float] = {
 
 
 # ---------------------------------------------------------------------------- validation
-def _as_edges(x0, x1, h):
+def _as_edges(x0, x1, h, positive_h: bool = True):
     """Validate and broadcast an edge batch.
 
     Returns x0 (k, 10), x1 (k, 10), h (k,), and ``batched`` (False for a single edge).
+    ``positive_h=False`` leaves the sign of h to the caller (impact edges have h = 0).
     """
     x0 = check_vector(x0, "x0", 10, batch=True)
     x1 = check_vector(x1, "x1", 10, batch=True)
@@ -85,7 +86,7 @@ def _as_edges(x0, x1, h):
         raise ValueError(f"h must be a scalar or have shape (k,), got {h_arr.shape}")
     if not np.all(np.isfinite(h_arr)):
         raise ValueError(f"h must be finite, got {h_arr}")
-    if np.any(h_arr <= 0.0):
+    if positive_h and np.any(h_arr <= 0.0):
         raise ValueError(f"h must be > 0 (transition time [s]), got {h_arr}")
     batched = x0.ndim == 2 or x1.ndim == 2 or h_arr.ndim == 1
     sizes = {a.shape[0] for a in (x0, x1) if a.ndim == 2}
