@@ -85,14 +85,17 @@ from __future__ import annotations
 
 import bisect
 import math
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import pinocchio as pin
 
 from gbmpc.graph import Graph
 from gbmpc.model import Biped, check_mode, check_vector
-from gbmpc.transition import InterWaypointController, hermite_coefficients
+from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
+from gbmpc.realtime.cubic import fit_cubic
+from gbmpc.realtime.dynamics import StanceDynamics
+from gbmpc.replan import MeasuredStatePlanner, PlannerOptions
 
 __all__ = [
     "LAWS",
@@ -106,9 +109,25 @@ __all__ = [
 ]
 
 #: Feedback laws of :class:`GraphController`.
-LAWS: tuple[str, str, str] = ("paper", "reanchor", "pd")
+LAWS: tuple[str, ...] = ("paper", "reanchor", "pd", "qp", "mpc")
 
-_EVENTS = ("start", "edge", "switch", "impact", "reenter", "late", "dead_end", "reset")
+#: Laws that re-anchor the cubic inside an edge every ``reanchor_period``.
+_REANCHOR_LAWS = ("reanchor", "qp", "mpc")
+#: Laws that track through the contact-constrained QP.
+_QP_LAWS = ("qp", "mpc")
+
+_EVENTS = (
+    "start",
+    "edge",
+    "switch",
+    "impact",
+    "reenter",
+    "late",
+    "dead_end",
+    "reset",
+    "replan",
+    "replan_failed",
+)
 
 
 @dataclass(frozen=True)
@@ -195,34 +214,15 @@ class _Segment:
         self.late = False  # past its planned arrival at a pre-impact node, no touchdown yet
 
     def set(self, A, x0) -> None:
-        self.A = np.ascontiguousarray(A, dtype=float)  # (4, 5): q* = A0 + A1 τ + A2 τ² + A3 τ³
+        self.A = A  # (4, 5): q* = A0 + A1 τ + A2 τ² + A3 τ³
         self.c2 = 2.0 * self.A[2]  # v* = c2 + c3 τ
         self.c3 = 6.0 * self.A[3]
         self.x0 = np.array(x0, dtype=float)  # the anchor (measured state at t0)
 
 
-class _Law(InterWaypointController):
-    """InterWaypointController with in-place loading of a cubic and a given acceleration."""
-
-    def load(self, seg: _Segment) -> None:
-        self.mode = seg.mode
-        self.h = seg.t1 - seg.t0
-        self._c2[:] = seg.c2
-        self._c3[:] = seg.c3
-
-    def input_accel(self, v: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """u (6,) making q̈ = v at the measured (q, qd) (exact inverse dynamics)."""
-        model, data, T, TT, Binv, ui = self._stance[self.mode]
-        np.dot(T, q, out=self._qp)
-        np.dot(T, qd, out=self._qdp)
-        np.dot(T, v, out=self._vp)
-        tau_pin = pin.rnea(model, data, self._qp, self._qdp, self._vp)
-        np.dot(TT, tau_pin, out=self._gen)
-        np.dot(Binv, self._gen, out=self._uI)
-        u = self._u
-        u[:] = 0.0
-        u[ui] = self._uI
-        return u
+def _fit(x0: np.ndarray, x1: np.ndarray, h: float) -> np.ndarray:
+    """Coefficients (4, 5) of the cubic from x0 to x1 in h s (a new array per segment)."""
+    return fit_cubic(x0, x1, h, np.empty((4, 5)))
 
 
 def _positive(value, name: str, allow_zero: bool = False) -> float:
@@ -292,6 +292,9 @@ class GraphController:
         qd_weight: float = 0.1,
         reentry_weight: float = 1e-4,
         impact_window: float = 0.02,
+        contact: ContactLimits | None = None,
+        planner: PlannerOptions | None = None,
+        replan_min: float = 0.01,
         schedule=(),
         x0=None,
         mode0: str | None = None,
@@ -332,7 +335,16 @@ class GraphController:
         imp = E.is_impact
         self._post_of = {int(s): int(d) for s, d in zip(E.src[imp], E.dst[imp], strict=True)}
         # law and buffers
-        self._law = _Law(biped)
+        self._dyn = StanceDynamics(biped)
+        if contact is not None and not isinstance(contact, ContactLimits):
+            raise ValueError(f"contact must be a ContactLimits, got {type(contact).__name__}")
+        self.contact = contact if contact is not None else ContactLimits()
+        self._cqp = ContactQP(self._dyn, self.contact) if law in _QP_LAWS else None
+        self._track = self._cqp.input if self._cqp is not None else self._dyn.inverse_dynamics
+        self.replan_min = _positive(replan_min, "replan_min", allow_zero=True)
+        self._planner = MeasuredStatePlanner(graph, biped, planner) if law == "mpc" else None
+        self._t_replan = -math.inf
+        self.decision_times: list[float] = []  # wall time [s] of every measured-state decision
         self._x = np.zeros(10)
         self._q = self._x[:5]
         self._qd = self._x[5:]
@@ -343,7 +355,6 @@ class GraphController:
         self._v = np.zeros(5)
         self._segs: list[_Segment] = []
         self._starts: list[float] = []
-        self._loaded: _Segment | None = None
         self._node = -1
         self._t0 = 0.0
         self._t_last = math.nan
@@ -532,7 +543,6 @@ class GraphController:
             raise ValueError(f"t0 must be finite, got {t0!r}")
         self._segs.clear()
         self._starts.clear()
-        self._loaded = None
         self.log = []
         self._steps = 0
         self._reanchors = 0
@@ -581,7 +591,7 @@ class GraphController:
         return seg
 
     def _t_next(self, t: float, t1: float) -> float:
-        if self.law != "reanchor":
+        if self.law not in _REANCHOR_LAWS:
             return t1
         tn = t + self.reanchor_period
         return tn if tn <= t1 - self.reanchor_min else t1
@@ -608,11 +618,51 @@ class GraphController:
         if t1 - t < 0.5 * h:
             t1 = t + h
             detail = f"re-timed ({t - t_plan:.3g} s late)"
-        A = hermite_coefficients(x, self._X[dst], t1 - t)
+        if self._planner is not None and not self._plan_valid(x, node, dst, t1 - t):
+            if self._replan(
+                t, x, node, f"{event}: edge to {dst} not valid from the measured state"
+            ):
+                return
+        A = _fit(x, self._X[dst], t1 - t)
         self._push(
             _Segment(t, t1, self._t_next(t, t1), A, x, str(self._modes[node]), e, node, dst, "edge")
         )
         self.log.append(Decision(t, event, self._motion, node, e, dst, h, detail))
+
+    def _plan_valid(self, x: np.ndarray, node: int, dst: int, h: float) -> bool:
+        """Is the cubic from the measured x to dst in h contact-valid and mode-invariant?"""
+        tic = time.perf_counter()
+        mode = str(self._modes[node])
+        pl = self._planner
+        nodes, hh = np.array([dst]), np.array([h])
+        _, viol = pl.evaluate(x, mode, self._motion, nodes, hh)
+        valid = viol[0] == 0.0 and bool(pl.invariant(x, mode, nodes, hh)[0])
+        self.decision_times.append(time.perf_counter() - tic)
+        return valid
+
+    def _replan(self, t: float, x: np.ndarray, node: int, reason: str) -> bool:
+        """Measured-state decision: new target and arrival from (t, x); False if none valid."""
+        tic = time.perf_counter()
+        mode = str(self._modes[node])
+        plan = self._planner.decide(x, mode, self._motion)
+        self._t_replan = t
+        if plan.node < 0:
+            self.decision_times.append(time.perf_counter() - tic)
+            self.log.append(
+                Decision(t, "replan_failed", self._motion, node, detail=f"{reason}; none valid")
+            )
+            return False
+        t1 = t + plan.h
+        A = _fit(x, self._X[plan.node], plan.h)
+        self._push(_Segment(t, t1, self._t_next(t, t1), A, x, mode, -1, node, plan.node, "replan"))
+        self._node = node
+        self.decision_times.append(time.perf_counter() - tic)
+        detail = (
+            f"{reason}; J={plan.cost:.4g}, {plan.valid}/{plan.candidates} contact-valid, "
+            f"violation {plan.violation:.3g}"
+        )
+        self.log.append(Decision(t, "replan", self._motion, node, -1, plan.node, plan.h, detail))
+        return True
 
     def _advance(self, t: float, x: np.ndarray) -> None:
         """The last segment is due (t >= t_next): re-anchor, next edge, or extension."""
@@ -624,7 +674,7 @@ class GraphController:
                 seg.t_next = seg.t1  # too close to the arrival to re-anchor (a late call)
                 continue
             if seg.t_next < seg.t1:  # re-anchor inside the edge (law "reanchor")
-                A = hermite_coefficients(x, self._X[seg.dst], seg.t1 - t)
+                A = _fit(x, self._X[seg.dst], seg.t1 - t)
                 self._push(
                     _Segment(
                         t,
@@ -666,10 +716,8 @@ class GraphController:
         the simulator's own call at that time (after a step, a push or a touchdown) carries the
         accepted state.
         """
-        A = hermite_coefficients(x, self._X[seg.dst], seg.t1 - seg.t0)
+        A = _fit(x, self._X[seg.dst], seg.t1 - seg.t0)
         seg.set(A, x)
-        if self._loaded is seg:
-            self._loaded = None
 
     def _segment_at(self, t: float) -> _Segment:
         i = bisect.bisect_right(self._starts, t) - 1
@@ -679,10 +727,10 @@ class GraphController:
     def update(self, t: float, x) -> np.ndarray:
         """Input u (6,) [N m] for the measured state ``x`` (10,) at time ``t`` [s].
 
-        Returns an internal buffer that the next call overwrites (copy it to keep it).
+        ``x`` must be a float array (10,): it is not validated here (hot path; ``reset``
+        validated the set-up). Returns an internal buffer that the next call overwrites
+        (copy it to keep it).
         """
-        x = check_vector(x, "x", 10)
-        t = float(t)
         if self._node < 0:
             raise RuntimeError("reset(x0, mode, t0) must be called before update")
         if not self._segs:
@@ -704,14 +752,26 @@ class GraphController:
                 self._reanchor_in_place(seg, x)
         else:
             seg = self._segment_at(t)
-        law = self._law
-        if seg is not self._loaded:
-            law.load(seg)
-            self._loaded = seg
         tau = t - seg.t0
         self._x[:] = x
+        v = self._v
         if self.law != "pd":
-            return law.input(tau, self._q, self._qd)
+            np.multiply(seg.c3, tau, out=v)  # v* = c2 + c3 τ
+            v += seg.c2
+            u = self._track(seg.mode, self._q, self._qd, v)
+            if (
+                self._planner is not None
+                and self._cqp.active
+                and t - self._t_replan >= self.replan_min
+                and seg is self._segs[-1]
+                and not seg.late
+                and self._replan(t, self._x, seg.src, "contact limit active")
+            ):
+                seg = self._segs[-1]
+                np.multiply(seg.c3, 0.0, out=v)
+                v += seg.c2
+                u = self._track(seg.mode, self._q, self._qd, v)
+            return u
         P = self._P
         P[0, 1] = tau
         P[0, 2] = tau * tau
@@ -723,14 +783,14 @@ class GraphController:
         P[2, 3] = 6.0 * tau
         S = self._S
         np.dot(P, seg.A, out=S)
-        v, e = self._v, self._e
+        e = self._e
         np.subtract(S[0], self._q, out=e)
         np.multiply(self.kp, e, out=e)
         np.add(S[2], e, out=v)
         np.subtract(S[1], self._qd, out=e)
         np.multiply(self.kd, e, out=e)
         v += e
-        return law.input_accel(v, self._q, self._qd)
+        return self._track(seg.mode, self._q, self._qd, v)
 
     __call__ = update
 
@@ -747,7 +807,6 @@ class GraphController:
             self._starts.pop()
         while self.log and self.log[-1].t > t:
             self.log.pop()
-        self._loaded = None
         seg = self._segs[-1] if self._segs else None
         step_motion = self._motion  # the step that ends here was taken under this motion
         self._steps += 1
@@ -835,7 +894,7 @@ class GraphController:
 
         plan = self.plan(t_final)
         times = {t for t, _, kind in plan if kind == "regular" and t > self._t0}
-        if self.law == "reanchor":  # and the re-anchoring instants inside every edge
+        if self.law in _REANCHOR_LAWS:  # and the re-anchoring instants inside every edge
             for (t, _, kind), (t1, _, _) in zip(plan[:-1], plan[1:], strict=True):
                 if kind == "pre_impact":
                     continue

@@ -1,0 +1,121 @@
+"""Stance dynamics for the 1 kHz path: the one inverse-dynamics implementation and the
+contact wrench it implies.
+
+In stance mode I the robot is a fixed-base tree rooted at the stance ankle (Pinocchio model
+``q_pin = T q``).  For a commanded acceleration ``v`` (5,) at the measured ``(q, q̇)``:
+
+* inverse dynamics (eq. 5): ``u_I = B_I⁻¹ Tᵀ RNEA(T q, T q̇, T v)``, returned as the full
+  6-vector ``u`` with the swing-ankle torque 0 (massless swing foot);
+* the stance-foot force ``F = m (a_com − g)`` from Pinocchio's centre-of-mass acceleration
+  (``pin.centerOfMass`` with the acceleration), ``N = F_y``;
+* the stance-ankle moment ``m_a = τ_ankle + a F_x`` (``a`` the ankle height) and the centre of
+  pressure ``d = −m_a / N`` forward of the ankle.
+
+All three are affine in ``v``: ``τ_pin(v + δ) = τ_pin(v) + M_pin T δ`` and
+``a_com(v + δ) = a_com(v) + J_com T δ``; :meth:`StanceDynamics.wrench_map` returns the rows
+``(F_x, N, m_a)`` of that map (used by the contact QP).
+
+Each instance owns its Pinocchio ``Data`` (Model/Data split) and its buffers: nothing is
+validated or allocated per call apart from Pinocchio's own return arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from gbmpc.model import MODES, Biped
+
+__all__ = ["StanceDynamics"]
+
+
+class _Mode:
+    __slots__ = ("model", "data", "T", "P_id", "ankle", "ui")
+
+    def __init__(self, biped: Biped, mode: str) -> None:
+        mm = biped._mm(mode)
+        self.model = mm.model
+        self.data = mm.model.createData()
+        self.T = np.ascontiguousarray(mm.T)
+        self.P_id = np.ascontiguousarray(mm.P_id)  # (6, 5): u = P_id τ_pin
+        self.ui = np.asarray(mm.u_index)
+        self.ankle = int(mm.u_index[4])  # index of the stance-ankle torque in u
+
+
+class StanceDynamics:
+    """Inverse dynamics and contact wrench of the stance modes of one :class:`Biped`.
+
+    Parameters
+    ----------
+    biped : Biped
+        The controller's model.
+
+    Notes
+    -----
+    Methods take ``mode`` ("L" or "R") and float (5,) arrays and do not validate them.
+    Results go to internal buffers (``u``, ``wrench``) that the next call overwrites.
+    """
+
+    def __init__(self, biped: Biped) -> None:
+        if not isinstance(biped, Biped):
+            raise ValueError(f"biped must be a Biped, got {type(biped).__name__}")
+        self.biped = biped
+        p = biped.params
+        self.mass = float(biped.total_mass)
+        self.gravity = float(p.gravity)
+        self.ankle_height = float(p.ankle_height)
+        self._m = {md: _Mode(biped, md) for md in MODES}
+        self._qp = np.zeros(5)
+        self._qdp = np.zeros(5)
+        self._vp = np.zeros(5)
+        self.u = np.zeros(6)
+        #: (F_x [N], N [N], m_a [N m]) of the last :meth:`inverse_dynamics` with wrench=True
+        self.wrench = np.zeros(3)
+        self._G = np.zeros((3, 5))
+        self._MT = np.zeros((5, 5))
+
+    def _load(self, md: _Mode, q, qd, v) -> None:
+        np.dot(md.T, q, out=self._qp)
+        np.dot(md.T, qd, out=self._qdp)
+        np.dot(md.T, v, out=self._vp)
+
+    def inverse_dynamics(self, mode: str, q, qd, v, wrench: bool = False) -> np.ndarray:
+        """u (6,) [N m] giving q̈ = v at (q, q̇) in ``mode`` (eq. 5); optionally the wrench.
+
+        With ``wrench=True`` also fills :attr:`wrench` = (F_x, N, m_a) of that motion.
+        """
+        md = self._m[mode]
+        self._load(md, q, qd, v)
+        tau = pin.rnea(md.model, md.data, self._qp, self._qdp, self._vp)
+        u = self.u
+        np.dot(md.P_id, tau, out=u)
+        if wrench:
+            pin.centerOfMass(md.model, md.data, self._qp, self._qdp, self._vp)
+            a = md.data.acom[0]
+            w = self.wrench
+            w[0] = self.mass * a[0]
+            w[1] = self.mass * (a[1] + self.gravity)
+            w[2] = u[md.ankle] + self.ankle_height * w[0]
+        return u
+
+    def wrench_map(self, mode: str, q) -> np.ndarray:
+        """Rows G (3, 5) with d(F_x, N, m_a) = G δ for a change δ of the acceleration.
+
+        Uses the configuration of the last call (``q``); costs one CRBA and one CoM Jacobian.
+        """
+        md = self._m[mode]
+        np.dot(md.T, q, out=self._qp)
+        M = pin.crba(md.model, md.data, self._qp)  # upper triangle
+        M = np.triu(M) + np.triu(M, 1).T
+        Jc = pin.jacobianCenterOfMass(md.model, md.data, self._qp, False)
+        G = self._G
+        np.dot(Jc[:2], md.T, out=G[:2])
+        G[:2] *= self.mass
+        np.dot(M, md.T, out=self._MT)
+        G[2] = md.P_id[md.ankle] @ self._MT
+        G[2] += self.ankle_height * G[0]
+        return G
+
+    def ankle_index(self, mode: str) -> int:
+        """Index of the stance-ankle torque of ``mode`` in u."""
+        return self._m[mode].ankle

@@ -1,0 +1,276 @@
+"""Decisions from the measured state: the receding-horizon step of Graph-based MPC.
+
+The paper's controller (III-F) decides only at waypoints and only among graph edges.  Between
+waypoints a disturbed robot is open-loop in the contact sense: the cubic re-anchored to the same
+waypoint at the same arrival time may demand a stance-ankle torque the foot cannot give.
+
+:class:`MeasuredStatePlanner` re-decides from the measured state ``x`` (mode ``I``): over
+candidate waypoints ``j`` of mode ``I`` (every gait's regular and pre-impact nodes, the
+stand-still node; every node with an edge in the active subgraph) and arrival times ``h`` on a
+grid, it minimises
+
+    J(j, h) = ∫₀ʰ uᵀu dt − γ · Pr(x, x_j) + V(j)
+
+(the edge cost of eq. 14 along the cubic from the *measured* state, with the active motion's
+γ, plus the DP cost-to-go ``V`` of the active subgraph as terminal cost), over candidates whose
+cubic is
+
+* contact-valid at the quadrature nodes and both ends: ``N ≥ N_min``, ``|F_x| ≤ μ N``, centre of
+  pressure inside the foot with ``cop_margin`` (the stance wrench that exact inverse dynamics
+  of the cubic needs), and
+* mode-invariant (the certified check of :mod:`gbmpc.transition`: the swing foot stays above the
+  ground, and touches it at the end only for a pre-impact target).
+
+The integral uses ``nodes`` Gauss–Legendre points (4 by default: a ranking, not the graph's
+8-node cost), batched with the generated kernels.  A 1-D refinement of ``h`` (golden section on
+the best target) follows the grid.  The result names the best candidate and whether one was
+valid at all.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gbmpc.graph import Graph
+from gbmpc.model import Biped
+from gbmpc.transition import _mode_invariance_ok, hermite_coefficients
+
+__all__ = ["PlannerOptions", "Plan", "MeasuredStatePlanner"]
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """Options of :class:`MeasuredStatePlanner`.
+
+    Attributes
+    ----------
+    h_grid : tuple of float
+        Arrival times [s] tried for every candidate, each in (0, 3].
+    nodes : int
+        Gauss–Legendre nodes of the effort integral, 1..16.
+    normal_min : float
+        Least normal force [N] of a valid candidate, >= 0.
+    mu : float
+        Friction coefficient of a valid candidate, in (0, 2].
+    cop_margin : float
+        CoP margin [m] from heel and toe of a valid candidate, in [0, 0.1).
+    refine : bool
+        Refine h of the best target by golden section on [h/1.3, 1.3 h].
+    """
+
+    h_grid: tuple[float, ...] = (0.08, 0.11, 0.15, 0.2, 0.26, 0.33, 0.42, 0.53, 0.66, 0.82, 1.0)
+    nodes: int = 4
+    normal_min: float = 30.0
+    mu: float = 0.7
+    cop_margin: float = 0.01
+    refine: bool = False
+
+    def __post_init__(self) -> None:
+        hg = self.h_grid
+        if not hg or not all(isinstance(h, (int, float)) and 0.0 < h <= 3.0 for h in hg):
+            raise ValueError(f"PlannerOptions.h_grid must be times in (0, 3] s, got {hg!r}")
+        if isinstance(self.nodes, bool) or not isinstance(self.nodes, int):
+            raise ValueError(f"PlannerOptions.nodes must be an int in [1, 16], got {self.nodes!r}")
+        if not 1 <= self.nodes <= 16:
+            raise ValueError(f"PlannerOptions.nodes must be in [1, 16], got {self.nodes!r}")
+        if not (math.isfinite(self.normal_min) and self.normal_min >= 0.0):
+            raise ValueError(f"PlannerOptions.normal_min must be >= 0, got {self.normal_min!r}")
+        if not 0.0 < self.mu <= 2.0:
+            raise ValueError(f"PlannerOptions.mu must be in (0, 2], got {self.mu!r}")
+        if not 0.0 <= self.cop_margin < 0.1:
+            raise ValueError(
+                f"PlannerOptions.cop_margin must be in [0, 0.1) m, got {self.cop_margin!r}"
+            )
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The planner's choice.
+
+    Attributes
+    ----------
+    node : int
+        Target waypoint (-1: no valid candidate).
+    h : float
+        Arrival time from now [s].
+    cost : float
+        J(j, h) of the choice (inf if none valid).
+    valid : int
+        Number of contact-valid candidates out of ``candidates`` (mode invariance is
+        certified cheapest first, only until one passes).
+    candidates : int
+    violation : float
+        Contact violation of the choice over the weight (0: contact-valid; > 0: no candidate
+        was valid and this is the least-violating mode-invariant one).
+    """
+
+    node: int
+    h: float
+    cost: float
+    valid: int
+    candidates: int
+    violation: float = 0.0
+
+    @property
+    def feasible(self) -> bool:
+        """A contact-valid, mode-invariant candidate was found."""
+        return self.node >= 0 and self.violation == 0.0
+
+
+class MeasuredStatePlanner:
+    """Choose the next waypoint and its arrival time from the measured state.
+
+    Parameters
+    ----------
+    graph : Graph
+    biped : Biped
+        The controller's model.
+    options : PlannerOptions, optional
+    """
+
+    def __init__(self, graph: Graph, biped: Biped, options: PlannerOptions | None = None) -> None:
+        if not isinstance(graph, Graph):
+            raise ValueError(f"graph must be a gbmpc.graph.Graph, got {type(graph).__name__}")
+        if not isinstance(biped, Biped):
+            raise ValueError(f"biped must be a Biped, got {type(biped).__name__}")
+        options = PlannerOptions() if options is None else options
+        if not isinstance(options, PlannerOptions):
+            raise ValueError(f"options must be a PlannerOptions, got {type(options).__name__}")
+        self.graph = graph
+        self.biped = biped
+        self.options = options
+        self._h = np.asarray(options.h_grid, dtype=float)
+        xi, w = np.polynomial.legendre.leggauss(options.nodes)
+        self._xi = np.concatenate([[-1.0], xi, [1.0]])  # quadrature nodes plus both ends
+        self._w = np.concatenate([[0.0], w, [0.0]])
+        p = biped.params
+        self._toe = p.foot_toe - options.cop_margin
+        self._heel = -p.foot_heel + options.cop_margin
+        self._mass = biped.total_mass
+        self._g = p.gravity
+        self._a = p.ankle_height
+        self._ankle = {md: int(biped._mm(md).u_index[4]) for md in ("L", "R")}
+        self.calls = 0
+
+    def candidates(self, motion: str, mode: str) -> np.ndarray:
+        """Nodes a decision in ``mode`` may target under ``motion``."""
+        g = self.graph
+        sub = g.subgraphs[motion]
+        ok = (g.modes == mode) & (g.kinds != "post_impact")
+        ok &= (sub.first_edge >= 0) | (g.kinds == "pre_impact")
+        return np.flatnonzero(ok)
+
+    def evaluate(self, x, mode: str, motion: str, nodes, h) -> tuple[np.ndarray, np.ndarray]:
+        """Cost J (k,) and contact violation (k,) of the cubics from ``x`` to ``nodes`` in ``h``.
+
+        The violation is the largest excess over the samples of ``N_min − N``,
+        ``|F_x| − μ N`` and the CoP rows (moments over the admissible foot length) [N],
+        divided by the robot's weight; 0 means contact-valid.
+        """
+        g, b = self.graph, self.biped
+        sub = g.subgraphs[motion]
+        nodes = np.asarray(nodes, dtype=int)
+        h = np.asarray(h, dtype=float)
+        k = nodes.size
+        x1 = g.states[nodes]
+        x0 = np.broadcast_to(x, (k, 10))
+        A = hermite_coefficients(x0, x1, h)  # (k, 4, 5)
+        t = 0.5 * h[:, None] * (self._xi[None, :] + 1.0)  # (k, n)
+        tt = t[..., None]
+        a0, a1, a2, a3 = (A[:, i, None, :] for i in range(4))
+        q = a0 + tt * (a1 + tt * (a2 + tt * a3))
+        qd = a1 + tt * (2.0 * a2 + 3.0 * tt * a3)
+        v = 2.0 * a2 + 6.0 * tt * a3
+        n = t.shape[1]
+        Q, QD, V = (z.reshape(-1, 5) for z in (q, qd, v))
+        u = b.inverse_dynamics_batch(Q, QD, V, mode)
+        acc = b.com_acceleration_batch(Q, QD, V, mode)
+        fx = self._mass * acc[:, 0]
+        fn = self._mass * (acc[:, 1] + self._g)
+        ma = u[:, self._ankle[mode]] + self._a * fx
+        o = self.options
+        # constraint violations [N] (0 where satisfied), the CoP rows as moments / foot length
+        lf = self._toe - self._heel
+        viol = np.maximum.reduce(
+            [
+                o.normal_min - fn,
+                np.abs(fx) - o.mu * fn,
+                -(self._toe * fn + ma) / lf,
+                (ma + self._heel * fn) / lf,
+                np.zeros_like(fn),
+            ]
+        )
+        violation = viol.reshape(k, n).max(axis=1) / (self._mass * self._g)
+        effort = 0.5 * h * ((u * u).sum(axis=1).reshape(k, n) @ self._w)
+        pl = b.ankle_positions(np.vstack([x[None, :5], x1[:, :5]]))
+        st = pl[0] if mode == "L" else pl[1]
+        progress = st[0, 0] - st[1:, 0]
+        J = effort - sub.gamma * progress + sub.cost_to_go[nodes]
+        return J, violation
+
+    def invariant(self, x, mode: str, nodes, h) -> np.ndarray:
+        """Certified mode invariance (k,) bool of the cubics from ``x`` to ``nodes`` in ``h``."""
+        g = self.graph
+        nodes = np.asarray(nodes, dtype=int)
+        x0 = np.broadcast_to(x, (nodes.size, 10))
+        pre = g.kinds[nodes] == "pre_impact"
+        return _mode_invariance_ok(
+            self.biped,
+            x0,
+            g.states[nodes],
+            np.asarray(h, float),
+            mode,
+            pre_impact_end=pre,
+            samples=8,
+        )
+
+    def _best(self, x, mode, nodes, h, J, viol) -> tuple[int, bool]:
+        """The cheapest contact-valid, mode-invariant candidate, else the mode-invariant one
+        of least contact violation; (-1, False) if none is mode-invariant."""
+        valid = np.flatnonzero(viol == 0.0)
+        order = valid[np.argsort(J[valid], kind="stable")]
+        for start in range(0, order.size, 4):  # certify in small batches, cheapest first
+            idx = order[start : start + 4]
+            inv = self.invariant(x, mode, nodes[idx], h[idx])
+            if np.any(inv):
+                return int(idx[np.argmax(inv)]), True
+        rest = np.flatnonzero(viol > 0.0)
+        order = rest[np.argsort(viol[rest], kind="stable")]
+        for start in range(0, min(order.size, 16), 4):
+            idx = order[start : start + 4]
+            inv = self.invariant(x, mode, nodes[idx], h[idx])
+            if np.any(inv):
+                return int(idx[np.argmax(inv)]), False
+        return -1, False
+
+    def decide(self, x, mode: str, motion: str) -> Plan:
+        """The best (target, arrival time) from the measured ``x`` (10,) in ``mode``."""
+        self.calls += 1
+        cand = self.candidates(motion, mode)
+        if cand.size == 0:
+            return Plan(-1, math.nan, math.inf, 0, 0, math.inf)
+        nodes = np.repeat(cand, self._h.size)
+        h = np.tile(self._h, cand.size)
+        J, viol = self.evaluate(x, mode, motion, nodes, h)
+        i, valid = self._best(x, mode, nodes, h, J, viol)
+        nvalid = int(np.count_nonzero(viol == 0.0))
+        if i < 0:
+            return Plan(-1, math.nan, math.inf, nvalid, int(nodes.size), math.inf)
+        best_node, best_h, best_J = int(nodes[i]), float(h[i]), float(J[i])
+        if valid and self.options.refine:
+            best_h, best_J = self._refine(x, mode, motion, best_node, best_h, best_J)
+        return Plan(best_node, best_h, best_J, nvalid, int(nodes.size), float(viol[i]))
+
+    def _refine(self, x, mode, motion, node, h0, J0):
+        lo, hi = h0 / 1.3, min(h0 * 1.3, 3.0)
+        hs = np.linspace(lo, hi, 9)
+        nodes = np.full(hs.size, node)
+        J, viol = self.evaluate(x, mode, motion, nodes, hs)
+        viol = np.where(J < J0, viol, np.inf)
+        i, valid = self._best(x, mode, nodes, hs, J, viol)
+        if valid:
+            return float(hs[i]), float(J[i])
+        return h0, J0
