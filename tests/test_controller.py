@@ -385,7 +385,9 @@ def test_bad_input_raises_value_error_naming_the_argument(graph):
 def test_update_allocates_nothing(graph, law):
     """Within an edge: the same output buffer every call, no net allocation (tracemalloc)."""
     a = node(graph, "slow.a")
-    ctl = GraphController(graph, BIPED, "slow", law, reanchor_period=10.0)
+    # no re-anchoring and no measured-state re-plan inside the traced window: those are
+    # decisions (a new segment and a log entry each), not ticks
+    ctl = GraphController(graph, BIPED, "slow", law, reanchor_period=10.0, replan_min=10.0)
     ctl.reset(graph.states[a], "L")
     x = graph.states[a].copy()
     u0 = ctl.update(0.0, x)
@@ -406,7 +408,10 @@ def test_update_allocates_nothing(graph, law):
         tracemalloc.stop()
     assert u is u0
     assert after - before <= 0, after - before  # nothing kept per call
-    assert peak - before < 2048, peak - before  # transient scalars and Pinocchio's return only
+    # transient scalars and Pinocchio's return only; on ticks where the contact QP is solved
+    # (laws qp, mpc) also DAQP's result (x, multipliers, info): measured 3.5 kB
+    bound = 2048 if law not in ("qp", "mpc") else 4096
+    assert peak - before < bound, peak - before
 
 
 # ---------------------------------------------------------------------------- survival sweep

@@ -92,6 +92,7 @@ import numpy as np
 
 from gbmpc.graph import Graph
 from gbmpc.model import Biped, check_mode, check_vector
+from gbmpc.policy import EdgePolicy, TablePolicy
 from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
 from gbmpc.realtime.cubic import fit_cubic
 from gbmpc.realtime.dynamics import StanceDynamics
@@ -295,6 +296,7 @@ class GraphController:
         contact: ContactLimits | None = None,
         planner: PlannerOptions | None = None,
         replan_min: float = 0.01,
+        policy: EdgePolicy | None = None,
         schedule=(),
         x0=None,
         mode0: str | None = None,
@@ -344,6 +346,12 @@ class GraphController:
         self.replan_min = _positive(replan_min, "replan_min", allow_zero=True)
         self._planner = MeasuredStatePlanner(graph, biped, planner) if law == "mpc" else None
         self._t_replan = -math.inf
+        if policy is None:
+            policy = TablePolicy(graph)
+        if not isinstance(policy, EdgePolicy):
+            raise ValueError(f"policy must be an EdgePolicy, got {type(policy).__name__}")
+        self.policy = policy
+        self._tick = np.zeros(1, dtype=np.int64)  # calls (in place: no allocation per tick)
         self.decision_times: list[float] = []  # wall time [s] of every measured-state decision
         self._x = np.zeros(10)
         self._q = self._x[:5]
@@ -364,6 +372,10 @@ class GraphController:
         self._reset_result: ResetResult | None = None
         if x0 is not None:
             self.reset(x0, mode0, t0)
+
+    def _sub(self):
+        """The active motion's subgraph, from the edge policy."""
+        return self.policy.subgraph(self._motion, int(self._tick[0]))
 
     # ------------------------------------------------------------------ validation
     def _check_motion(self, name) -> str:
@@ -499,7 +511,7 @@ class GraphController:
         return d, dq, dqd
 
     def _candidates(self, mode: str | None, kinds=None) -> np.ndarray:
-        sub = self.graph.subgraphs[self._motion]
+        sub = self._sub()
         ok = (sub.first_edge >= 0) & (self._kinds != "pre_impact")
         if mode is not None:
             ok &= self._modes == mode
@@ -535,6 +547,7 @@ class GraphController:
         ResetResult
             The node and the distance to it (the module docstring's metric).
         """
+        self._tick += 1
         x0 = check_vector(x0, "x0", 10)
         if mode is not None:
             mode = check_mode(mode, "mode")
@@ -548,6 +561,7 @@ class GraphController:
         self._reanchors = 0
         self._t0 = t0
         self._t_last = math.nan
+        self._t_replan = t0  # the first edge is checked at its start; in-edge re-plans later
         self._apply_schedule()
         if self._pending is not None:
             self._motion, self._pending = self._pending, None
@@ -602,7 +616,7 @@ class GraphController:
             self._motion = self._pending
             self.log.append(Decision(t, "switch", self._motion, node))
         self._pending = None
-        sub = self.graph.subgraphs[self._motion]
+        sub = self._sub()
         e = int(sub.first_edge[node])
         if e < 0 or self._imp[e]:
             new = self.nearest(x, str(self._modes[node]))
@@ -635,7 +649,7 @@ class GraphController:
         mode = str(self._modes[node])
         pl = self._planner
         nodes, hh = np.array([dst]), np.array([h])
-        _, viol = pl.evaluate(x, mode, self._motion, nodes, hh)
+        _, viol = pl.evaluate(x, mode, self._sub(), nodes, hh)
         valid = viol[0] == 0.0 and bool(pl.invariant(x, mode, nodes, hh)[0])
         self.decision_times.append(time.perf_counter() - tic)
         return valid
@@ -644,7 +658,7 @@ class GraphController:
         """Measured-state decision: new target and arrival from (t, x); False if none valid."""
         tic = time.perf_counter()
         mode = str(self._modes[node])
-        plan = self._planner.decide(x, mode, self._motion)
+        plan = self._planner.decide(x, mode, self._sub())
         self._t_replan = t
         if plan.node < 0:
             self.decision_times.append(time.perf_counter() - tic)
@@ -731,6 +745,7 @@ class GraphController:
         validated the set-up). Returns an internal buffer that the next call overwrites
         (copy it to keep it).
         """
+        self._tick += 1
         if self._node < 0:
             raise RuntimeError("reset(x0, mode, t0) must be called before update")
         if not self._segs:
@@ -796,6 +811,7 @@ class GraphController:
 
     def on_impact(self, t: float, x_plus, new_mode: str) -> None:
         """Touchdown at ``t`` with post-impact state ``x_plus`` in ``new_mode`` (module doc)."""
+        self._tick += 1
         x = check_vector(x_plus, "x_plus", 10).copy()
         new_mode = check_mode(new_mode, "new_mode")
         t = float(t)
@@ -848,7 +864,7 @@ class GraphController:
             raise ValueError(f"no node of mode {mode!r} in the subgraph {self._motion!r}")
         idx = np.flatnonzero(ok)
         d, _, _ = self.distances(x)
-        J = self.graph.subgraphs[self._motion].cost_to_go[idx]
+        J = self._sub().cost_to_go[idx]
         score = d[idx] + self.reentry_weight * (J - J.min())
         return int(idx[np.argmin(score)])
 
@@ -864,7 +880,7 @@ class GraphController:
         if node < 0:
             raise RuntimeError("no node: reset first or pass node")
         t = self._t0 if t0 is None else float(t0)
-        sub = self.graph.subgraphs[self._motion]
+        sub = self._sub()
         out = [(t, node, str(self._kinds[node]))]
         while True:
             e = int(sub.first_edge[node])

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gbmpc.graph import Graph
+from gbmpc.graph import Graph, Subgraph
 from gbmpc.model import Biped
 from gbmpc.transition import _mode_invariance_ok, hermite_coefficients
 
@@ -103,8 +103,8 @@ class Plan:
         certified cheapest first, only until one passes).
     candidates : int
     violation : float
-        Contact violation of the choice over the weight (0: contact-valid; > 0: no candidate
-        was valid and this is the least-violating mode-invariant one).
+        Contact violation of the choice over the weight: 0 for a choice, inf when no
+        candidate is valid (the controller then keeps its current plan).
     """
 
     node: int
@@ -155,15 +155,14 @@ class MeasuredStatePlanner:
         self._ankle = {md: int(biped._mm(md).u_index[4]) for md in ("L", "R")}
         self.calls = 0
 
-    def candidates(self, motion: str, mode: str) -> np.ndarray:
-        """Nodes a decision in ``mode`` may target under ``motion``."""
+    def candidates(self, sub: Subgraph, mode: str) -> np.ndarray:
+        """Nodes a decision in ``mode`` may target under the subgraph ``sub``."""
         g = self.graph
-        sub = g.subgraphs[motion]
         ok = (g.modes == mode) & (g.kinds != "post_impact")
         ok &= (sub.first_edge >= 0) | (g.kinds == "pre_impact")
         return np.flatnonzero(ok)
 
-    def evaluate(self, x, mode: str, motion: str, nodes, h) -> tuple[np.ndarray, np.ndarray]:
+    def evaluate(self, x, mode: str, sub: Subgraph, nodes, h) -> tuple[np.ndarray, np.ndarray]:
         """Cost J (k,) and contact violation (k,) of the cubics from ``x`` to ``nodes`` in ``h``.
 
         The violation is the largest excess over the samples of ``N_min − N``,
@@ -171,7 +170,6 @@ class MeasuredStatePlanner:
         divided by the robot's weight; 0 means contact-valid.
         """
         g, b = self.graph, self.biped
-        sub = g.subgraphs[motion]
         nodes = np.asarray(nodes, dtype=int)
         h = np.asarray(h, dtype=float)
         k = nodes.size
@@ -228,8 +226,13 @@ class MeasuredStatePlanner:
         )
 
     def _best(self, x, mode, nodes, h, J, viol) -> tuple[int, bool]:
-        """The cheapest contact-valid, mode-invariant candidate, else the mode-invariant one
-        of least contact violation; (-1, False) if none is mode-invariant."""
+        """The cheapest contact-valid, mode-invariant candidate; (-1, False) if there is none.
+
+        No fallback to a least-violating candidate: re-timing to a plan that is not predicted
+        feasible made late pushes worse than keeping the current plan under the contact QP
+        (measured: slow gait, −5 N·s at 90 % of a step falls with the fallback, survives
+        without it).
+        """
         valid = np.flatnonzero(viol == 0.0)
         order = valid[np.argsort(J[valid], kind="stable")]
         for start in range(0, order.size, 4):  # certify in small batches, cheapest first
@@ -237,38 +240,34 @@ class MeasuredStatePlanner:
             inv = self.invariant(x, mode, nodes[idx], h[idx])
             if np.any(inv):
                 return int(idx[np.argmax(inv)]), True
-        rest = np.flatnonzero(viol > 0.0)
-        order = rest[np.argsort(viol[rest], kind="stable")]
-        for start in range(0, min(order.size, 16), 4):
-            idx = order[start : start + 4]
-            inv = self.invariant(x, mode, nodes[idx], h[idx])
-            if np.any(inv):
-                return int(idx[np.argmax(inv)]), False
         return -1, False
 
-    def decide(self, x, mode: str, motion: str) -> Plan:
-        """The best (target, arrival time) from the measured ``x`` (10,) in ``mode``."""
+    def decide(self, x, mode: str, sub: Subgraph) -> Plan:
+        """The best (target, arrival time) from the measured ``x`` (10,) in ``mode``.
+
+        ``sub`` is the active motion's subgraph (γ and the cost-to-go V).
+        """
         self.calls += 1
-        cand = self.candidates(motion, mode)
+        cand = self.candidates(sub, mode)
         if cand.size == 0:
             return Plan(-1, math.nan, math.inf, 0, 0, math.inf)
         nodes = np.repeat(cand, self._h.size)
         h = np.tile(self._h, cand.size)
-        J, viol = self.evaluate(x, mode, motion, nodes, h)
+        J, viol = self.evaluate(x, mode, sub, nodes, h)
         i, valid = self._best(x, mode, nodes, h, J, viol)
         nvalid = int(np.count_nonzero(viol == 0.0))
         if i < 0:
             return Plan(-1, math.nan, math.inf, nvalid, int(nodes.size), math.inf)
         best_node, best_h, best_J = int(nodes[i]), float(h[i]), float(J[i])
         if valid and self.options.refine:
-            best_h, best_J = self._refine(x, mode, motion, best_node, best_h, best_J)
+            best_h, best_J = self._refine(x, mode, sub, best_node, best_h, best_J)
         return Plan(best_node, best_h, best_J, nvalid, int(nodes.size), float(viol[i]))
 
-    def _refine(self, x, mode, motion, node, h0, J0):
+    def _refine(self, x, mode, sub, node, h0, J0):
         lo, hi = h0 / 1.3, min(h0 * 1.3, 3.0)
         hs = np.linspace(lo, hi, 9)
         nodes = np.full(hs.size, node)
-        J, viol = self.evaluate(x, mode, motion, nodes, hs)
+        J, viol = self.evaluate(x, mode, sub, nodes, hs)
         viol = np.where(J < J0, viol, np.inf)
         i, valid = self._best(x, mode, nodes, hs, J, viol)
         if valid:

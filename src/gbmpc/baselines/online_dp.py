@@ -1,8 +1,9 @@
 """Online-DP baseline: the same graph, the DP (18) solved online at every waypoint.
 
-:class:`OnlineDPController` is :class:`gbmpc.controller.GraphController` with one change: it
-has no offline subgraphs. Whenever the controller needs the active motion's first edges (at
-every waypoint decision, a touchdown re-entry or a reset) it solves the N-step DP (18) over the
+:class:`OnlineDPController` is :class:`gbmpc.controller.GraphController` with one change: its
+edge policy (:class:`OnlineDPPolicy`) has no offline subgraphs. Whenever the controller needs
+the active motion's first edges (at every waypoint decision, a touchdown re-entry or a reset)
+it solves the N-step DP (18) over the
 whole edge set for that motion's γ, N and cost, and uses the fresh table. The inter-waypoint law
 (the III-F cubic + exact inverse dynamics) is the same code.
 
@@ -23,52 +24,16 @@ import numpy as np
 from gbmpc.controller import GraphController
 from gbmpc.graph import Graph, SortedEdges, solve_dp
 
-__all__ = ["OnlineDPController"]
+__all__ = ["OnlineDPController", "OnlineDPPolicy"]
 
 
-class _OnlineSubgraphs(dict):
-    """A dict of motion name → Subgraph whose entries are recomputed on every access."""
-
-    def __init__(self, owner: OnlineDPController) -> None:
-        super().__init__()
-        self._owner = owner
-
-    def __getitem__(self, name):
-        return self._owner._solve(name)
-
-    def __contains__(self, name) -> bool:
-        return name in self._owner._specs
-
-    def __iter__(self):
-        return iter(self._owner._specs)
-
-    def __len__(self) -> int:
-        return len(self._owner._specs)
-
-    def keys(self):
-        return self._owner._specs.keys()
-
-
-class _GraphView:
-    """The graph as GraphController sees it, with online subgraphs."""
-
-    def __init__(self, graph: Graph, subgraphs) -> None:
-        self._graph = graph
-        self.subgraphs = subgraphs
-
-    def __getattr__(self, name):
-        return getattr(self._graph, name)
-
-
-class OnlineDPController(GraphController):
-    """GraphController whose subgraph table is recomputed by the DP at every decision.
+class OnlineDPPolicy:
+    """An :class:`gbmpc.policy.EdgePolicy` that solves the DP (18) at every decision.
 
     Parameters
     ----------
     graph : Graph
         The graph; its subgraphs give only (γ, N, cost) per motion — their tables are not used.
-    *args, **kwargs
-        As :class:`GraphController` (biped, motion, law, ...).
 
     Attributes
     ----------
@@ -76,7 +41,9 @@ class OnlineDPController(GraphController):
         Wall time [s] of every online DP solve.
     """
 
-    def __init__(self, graph: Graph, *args, **kwargs) -> None:
+    def __init__(self, graph: Graph) -> None:
+        if not isinstance(graph, Graph):
+            raise ValueError(f"graph must be a gbmpc.graph.Graph, got {type(graph).__name__}")
         self._specs = {
             name: (float(sg.gamma), int(sg.N), str(sg.cost)) for name, sg in graph.subgraphs.items()
         }
@@ -86,17 +53,15 @@ class OnlineDPController(GraphController):
         self.dp_times: list[float] = []
         self._cache_key = None
         self._cache = None
-        super().__init__(graph, *args, **kwargs)
-        self.graph = _GraphView(graph, _OnlineSubgraphs(self))
 
-    def _solve(self, name: str):
-        """The DP (18) for motion ``name``, solved now (one solve per controller call)."""
+    def subgraph(self, motion: str, tick: int):
+        """The DP (18) for ``motion``, solved now (one solve per controller call ``tick``)."""
         # Several look-ups within one decision (e.g. the edge and the re-entry check) reuse the
         # solve of that call; every new call of update / on_impact / reset solves again.
-        key = (name, self._call)
+        key = (motion, tick)
         if key == self._cache_key:
             return self._cache
-        gamma, N, cost = self._specs[name]
+        gamma, N, cost = self._specs[motion]
         t0 = time.perf_counter()
         sg = solve_dp(
             self._edges, self._n, gamma, N, cost, keep_policy=False, sorted_edges=self._sorted
@@ -104,20 +69,6 @@ class OnlineDPController(GraphController):
         self.dp_times.append(time.perf_counter() - t0)
         self._cache_key, self._cache = key, sg
         return sg
-
-    _call = 0
-
-    def update(self, t, x):
-        self._call += 1
-        return super().update(t, x)
-
-    def on_impact(self, t, x_plus, new_mode):
-        self._call += 1
-        return super().on_impact(t, x_plus, new_mode)
-
-    def reset(self, x0, mode=None, t0: float = 0.0):
-        self._call += 1
-        return super().reset(x0, mode, t0)
 
     def dp_stats(self) -> dict:
         """Median / p99 / max DP time [µs] and the number of solves."""
@@ -130,3 +81,28 @@ class OnlineDPController(GraphController):
             "p99_us": float(np.percentile(a, 99)),
             "max_us": float(a.max()),
         }
+
+
+class OnlineDPController(GraphController):
+    """GraphController with the :class:`OnlineDPPolicy` (the DP solved at every decision).
+
+    Parameters
+    ----------
+    graph : Graph
+    *args, **kwargs
+        As :class:`GraphController` (biped, motion, law, ...), without ``policy``.
+    """
+
+    def __init__(self, graph: Graph, *args, **kwargs) -> None:
+        if "policy" in kwargs:
+            raise ValueError("OnlineDPController sets its own policy; pass no 'policy'")
+        super().__init__(graph, *args, policy=OnlineDPPolicy(graph), **kwargs)
+
+    @property
+    def dp_times(self) -> list[float]:
+        """Wall time [s] of every online DP solve."""
+        return self.policy.dp_times
+
+    def dp_stats(self) -> dict:
+        """Median / p99 / max DP time [µs] and the number of solves."""
+        return self.policy.dp_stats()

@@ -114,8 +114,6 @@ class ContactQP:
         self._b = np.zeros(5)
         self._bl = np.full(5, -1e30)
         self._sense = np.zeros(5, dtype=c_int)
-        self._v = np.zeros(5)
-        self._c = np.zeros(3)  # the five constraint rows are combinations of (F_x, N, m_a)
         self.counts = np.zeros(3, dtype=np.int64)
         self.active = False
 
@@ -165,6 +163,7 @@ class ContactQP:
             return u
         self.active = True
         counts[1] += 1
+        fx, n, ma = float(fx), float(n), float(ma)  # wrench_map reuses no buffer of these
         G = dyn.wrench_map(mode, q)
         A, b = self._A, self._b
         # rows: -N <= N0 - Nmin ; F_x - mu N <= -(F0 - mu N0) ; -F_x - mu N <= F0 + mu N0 ;
@@ -186,6 +185,5 @@ class ContactQP:
         x, _, exitflag, _ = daqp.solve(self._W[mode], self._f, A, b, self._bl, self._sense)
         if exitflag < 1:  # cannot happen for a full-rank map; keep the exact input
             counts[2] += 1
-            return dyn.inverse_dynamics(mode, q, qd, v)
-        np.add(v, x, out=self._v)
-        return dyn.inverse_dynamics(mode, q, qd, self._v)
+            return u
+        return dyn.shift(mode, x)  # u(v + δ) = u(v) + P M T δ (affine, exact)

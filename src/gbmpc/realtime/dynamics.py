@@ -73,6 +73,10 @@ class StanceDynamics:
         self.wrench = np.zeros(3)
         self._G = np.zeros((3, 5))
         self._MT = np.zeros((5, 5))
+        self._M = np.zeros((5, 5))
+        self._lower = np.tril(np.ones((5, 5), dtype=bool), -1)
+        self._tau = np.zeros(5)
+        self._du = np.zeros(6)
 
     def _load(self, md: _Mode, q, qd, v) -> None:
         np.dot(md.T, q, out=self._qp)
@@ -105,8 +109,10 @@ class StanceDynamics:
         """
         md = self._m[mode]
         np.dot(md.T, q, out=self._qp)
-        M = pin.crba(md.model, md.data, self._qp)  # upper triangle
-        M = np.triu(M) + np.triu(M, 1).T
+        Mu = pin.crba(md.model, md.data, self._qp)  # upper triangle filled
+        M = self._M
+        np.copyto(M, Mu)
+        np.copyto(M, Mu.T, where=self._lower)
         Jc = pin.jacobianCenterOfMass(md.model, md.data, self._qp, False)
         G = self._G
         np.dot(Jc[:2], md.T, out=G[:2])
@@ -115,6 +121,18 @@ class StanceDynamics:
         G[2] = md.P_id[md.ankle] @ self._MT
         G[2] += self.ankle_height * G[0]
         return G
+
+    def shift(self, mode: str, delta) -> np.ndarray:
+        """Add ``δ`` to the acceleration of the last inverse dynamics: u ← u + P M T δ.
+
+        Exact (u is affine in the acceleration); needs the :meth:`wrench_map` of the same
+        configuration (its ``M T``). Returns :attr:`u`.
+        """
+        md = self._m[mode]
+        np.dot(self._MT, delta, out=self._tau)
+        np.dot(md.P_id, self._tau, out=self._du)
+        self.u += self._du
+        return self.u
 
     def ankle_index(self, mode: str) -> int:
         """Index of the stance-ankle torque of ``mode`` in u."""
