@@ -372,9 +372,9 @@ def test_bad_input_raises_value_error_naming_the_argument(graph):
     with pytest.raises(RuntimeError, match="reset"):
         ctl.update(0.0, graph.states[0])
     ctl.reset(graph.states[node(graph, "slow.a")])
-    with pytest.raises(ValueError, match="x"):
+    with pytest.raises(ValueError, match=r"^x must have shape \(10,\)"):
         ctl.update(0.0, np.zeros(5))
-    with pytest.raises(ValueError, match="x"):
+    with pytest.raises(ValueError, match=r"^x must be finite"):
         ctl.update(0.0, np.full(10, np.nan))
     ctl.update(0.0, graph.states[node(graph, "slow.a")])
     with pytest.raises(ValueError, match="new_mode"):

@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+import oracle
 from gbmpc.cost import edge_costs, path_cost, progress
 from gbmpc.model import Biped, mirror
-from gbmpc.transition import exact_cost, midpoint_cost
 
 BIPED = Biped()
 
@@ -65,12 +65,20 @@ def test_edge_costs_and_path_cost(cost):
     hs[2] = 0.0
     gamma = 123.0
     c, pr, J = edge_costs(b, xs[:-1], xs[1:], hs, modes, gamma, cost=cost)
-    fn = midpoint_cost if cost == "midpoint" else exact_cost
+    # expected values from the independent oracle (tests/oracle.py: hand-written dynamics,
+    # Hermite basis, hand-written ankle positions), not from gbmpc.transition / gbmpc.cost
+    fn = oracle.midpoint_cost if cost == "midpoint" else oracle.exact_cost
+    p = b.params
+    c_ref = np.zeros(5)
+    pr_ref = np.zeros(5)
     for i in (0, 1, 3, 4):
-        assert c[i] == pytest.approx(fn(b, xs[i], xs[i + 1], hs[i], modes[i]), rel=1e-12)
-        assert pr[i] == pytest.approx(progress(b, xs[i, :5], xs[i + 1, :5], modes[i]), rel=1e-12)
+        c_ref[i] = fn(p, xs[i], xs[i + 1], hs[i], modes[i])
+        pr_ref[i] = oracle.progress(p, xs[i, :5], xs[i + 1, :5], modes[i])
+    np.testing.assert_allclose(c, c_ref, rtol=1e-9, atol=0)
+    np.testing.assert_allclose(pr, pr_ref, rtol=0, atol=1e-12)
+    assert np.all(np.abs(pr_ref[[0, 1, 3, 4]]) > 1e-3)  # the progress term is not vacuous
     assert c[2] == 0.0 and pr[2] == 0.0
-    np.testing.assert_allclose(J, c - gamma * pr, rtol=1e-14)
+    np.testing.assert_allclose(J, c_ref - gamma * pr_ref, rtol=1e-9, atol=1e-9)
     total = path_cost(b, xs, hs, modes, gamma, cost=cost)
     assert total == pytest.approx(J.sum(), rel=1e-13)
     # single edge returns floats
@@ -92,17 +100,20 @@ def test_bad_inputs_raise_value_errors_naming_the_argument():
         (lambda: edge_costs(b, x, x, 0.3, "L", -1.0), "gamma"),
         (lambda: edge_costs(b, x, x, 0.3, "L", np.nan), "gamma"),
         (lambda: edge_costs(b, x, x, 0.3, "L", 1.0, cost="trapezoid"), "cost"),
-        (lambda: edge_costs(b, x, x, 0.0, "L", 1.0), "h"),
-        (lambda: edge_costs(b, x, x, -0.1, "LR", 1.0), "h"),
+        (lambda: edge_costs(b, x, x, 0.0, "L", 1.0), r"^h must be > 0 on mode edges"),
+        (lambda: edge_costs(b, x, x, -0.1, "LR", 1.0), r"^h must be >= 0 on impact edges"),
         (lambda: edge_costs(b, x, x, 0.3, "Q", 1.0), "mode"),
         (lambda: edge_costs(b, np.zeros(9), x, 0.3, "L", 1.0), "x0"),
-        (lambda: edge_costs(b, x, x, 0.3, "L", 1.0, R=np.ones((6, 5))), "R"),
+        (
+            lambda: edge_costs(b, x, x, 0.3, "L", 1.0, R=np.ones((6, 5))),
+            r"^R must have shape \(6, 6\)",
+        ),
         (lambda: path_cost(b, xs, [0.3, 0.3], ["L", "L"], -2.0), "gamma"),
         (lambda: path_cost(b, xs, [0.3, 0.3], ["L", "L"], 1.0, cost="x"), "cost"),
         (lambda: path_cost(b, xs, [0.3], ["L", "L"], 1.0), "hs"),
         (lambda: path_cost(b, xs, [0.3, 0.3], ["L"], 1.0), "modes"),
         (lambda: path_cost(b, xs[:1], [], [], 1.0), "xs"),
-        (lambda: path_cost(b, xs, [0.3, -0.3], ["L", "L"], 1.0), "h"),
+        (lambda: path_cost(b, xs, [0.3, -0.3], ["L", "L"], 1.0), r"^h must be > 0 on mode edges"),
     ]
     for fn, name in cases:
         with pytest.raises(ValueError, match=name):

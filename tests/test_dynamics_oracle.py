@@ -1,4 +1,4 @@
-"""An independent oracle for M_I and h_I, and physics checks of the Pinocchio model.
+"""The independent oracle (tests/oracle.py) for M_I and h_I, and physics checks of Pinocchio.
 
 The oracle shares no code with Pinocchio or with the sympy generator: every centre of mass is
 written, from the stance ankle, as a sum of link vectors ``d_k eps(psi_k)`` with
@@ -18,82 +18,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from gbmpc.model import MIRROR, Biped, BipedParams
+from oracle import PARAMS, oracle, power, random_states
 
-PARAMS = {
-    "table1": BipedParams(),
-    "odd": BipedParams(
-        m_body=27.0,
-        m_thigh=7.5,
-        m_shank=4.5,
-        l_body=0.58,
-        l_thigh=0.43,
-        l_shank=0.39,
-        c_body=0.37,
-        c_thigh=0.41,
-        c_shank=0.58,
-        I_body=1.1,
-        I_thigh=0.09,
-        I_shank=0.04,
-        ankle_height=0.06,
-        gravity=9.8,
-    ),
-}
-
-# index of theta_hip / theta_knee of each side in q
-_HIP = {"l": 1, "r": 2}
-_KNEE = {"l": 3, "r": 4}
-
-
-def _phi_rows(side):
-    """Rows of Phi of the thigh and shank of ``side``: q_hip - q0 and that minus q_knee."""
-    t = np.zeros(5)
-    t[0], t[_HIP[side]] = -1.0, 1.0
-    s = t.copy()
-    s[_KNEE[side]] = -1.0
-    return t, s
-
-
-def _bodies(p: BipedParams, mode: str):
-    """Each body as (mass, inertia, [(d_k, Phi_k row)], omega row), rooted at the stance ankle."""
-    st, sw = ("l", "r") if mode == "L" else ("r", "l")
-    t_st, s_st = _phi_rows(st)
-    t_sw, s_sw = _phi_rows(sw)
-    torso = np.zeros(5)
-    torso[0] = -1.0  # (sin q0, cos q0) = -eps(-q0)
-    Ib = p.I_body if p.I_body is not None else p.m_body * p.l_body**2 / 12
-    It = p.I_thigh if p.I_thigh is not None else p.m_thigh * p.l_thigh**2 / 12
-    Is = p.I_shank if p.I_shank is not None else p.m_shank * p.l_shank**2 / 12
-    to_knee = [(-p.l_shank, s_st)]
-    to_hip = to_knee + [(-p.l_thigh, t_st)]
-    return [
-        (p.m_shank, Is, [(-(1 - p.c_shank) * p.l_shank, s_st)], s_st),
-        (p.m_thigh, It, to_knee + [(-(1 - p.c_thigh) * p.l_thigh, t_st)], t_st),
-        (p.m_body, Ib, to_hip + [(-p.c_body * p.l_body, torso)], torso),
-        (p.m_thigh, It, to_hip + [(p.c_thigh * p.l_thigh, t_sw)], t_sw),
-        (p.m_shank, Is, to_hip + [(p.l_thigh, t_sw), (p.c_shank * p.l_shank, s_sw)], s_sw),
-    ]
-
-
-def oracle(p: BipedParams, q, qd, mode: str):
-    """(M, h) of mode ``mode`` at one state, by the closed forms of the module docstring."""
-    q, qd = np.asarray(q, float), np.asarray(qd, float)
-    M = np.zeros((5, 5))
-    h = np.zeros(5)
-    for m, inertia, segments, w in _bodies(p, mode):
-        J = np.zeros((2, 5))
-        acc = np.zeros(2)  # J̇_c q̇
-        for d, row in segments:
-            psi, dpsi = row @ q, row @ qd
-            J += d * np.outer([np.cos(psi), np.sin(psi)], row)
-            acc += -d * dpsi**2 * np.array([np.sin(psi), -np.cos(psi)])
-        M += m * J.T @ J + inertia * np.outer(w, w)
-        h += m * J.T @ acc + m * p.gravity * J[1]
-    return M, h
-
-
-def _random_states(seed, k):
-    rng = np.random.default_rng(seed)
-    return rng.uniform(-np.pi, np.pi, (k, 5)), rng.normal(0.0, 3.0, (k, 5))
+_random_states = random_states
 
 
 @pytest.fixture(scope="module", params=sorted(PARAMS))
@@ -185,10 +112,7 @@ def test_skew_symmetry_of_mdot_minus_2c(case, mode):
 
 def _power(q, qd, u, mode):
     """Mechanical power of u (6,) written from the torque definitions, not from B."""
-    phi_shank = {"l": qd[1] - qd[0] - qd[3], "r": qd[2] - qd[0] - qd[4]}
-    stance = "l" if mode == "L" else "r"
-    ankle = 4 if stance == "l" else 5
-    return u[0] * qd[1] + u[1] * qd[2] + u[2] * qd[3] + u[3] * qd[4] - u[ankle] * phi_shank[stance]
+    return power(qd, u, mode)
 
 
 @pytest.mark.parametrize("mode", ["L", "R"])

@@ -112,11 +112,11 @@ def test_edgeset_validation():
     assert np.isnan(E.min_normal).all()
     base = E.arrays()
     for field, value, msg in [
-        ("h", np.r_[-1.0, base["h"][1:]], "h"),
+        ("h", np.r_[-1.0, base["h"][1:]], r"EdgeSet\.h must be finite and >= 0"),
         ("cost_midpoint", np.r_[np.inf, base["cost_midpoint"][1:]], "cost_midpoint"),
         ("progress", np.r_[np.nan, base["progress"][1:]], "progress"),
         ("src", base["src"][:-1], "shape"),
-        ("is_impact", np.r_[True, base["is_impact"][1:]], "h"),
+        ("is_impact", np.r_[True, base["is_impact"][1:]], r"EdgeSet\.h must be 0 on impact"),
     ]:
         bad = dict(base)
         bad[field] = value

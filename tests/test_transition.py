@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.optimize import brentq
 
+import oracle
 from gbmpc.model import MIRROR_U, Biped, mirror
 from gbmpc.transition import (
     InterWaypointController,
@@ -152,6 +153,25 @@ def test_cubic_shapes():
     assert cubic(x0, x1, h, np.zeros((3, 4)))[0].shape == (3, 4, 5)
     assert cubic(x0, x1[0], 0.3, 0.1)[0].shape == (3, 5)
     assert hermite_coefficients(x0, x1, h).shape == (3, 4, 5)
+    # the values, not only the shapes: every broadcast element is the independent Hermite-basis
+    # cubic of its own edge (tests/oracle.py), and the coefficients reproduce it as a polynomial
+    ts = np.array([[0.0, 0.05, 0.1, 0.2], [0.03, 0.1, 0.15, 0.25], [0.01, 0.02, 0.2, 0.3]])
+    ts = ts * (h[:, None] / 0.3)
+    q_b, qd_b, v_b = cubic(x0, x1, h, ts)
+    A = hermite_coefficients(x0, x1, h)
+    for i in range(3):
+        for j in range(4):
+            ref = oracle.hermite(x0[i], x1[i], h[i], ts[i, j])
+            for got, want in zip((q_b[i, j], qd_b[i, j], v_b[i, j]), ref, strict=True):
+                np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+            powers = ts[i, j] ** np.arange(4)
+            np.testing.assert_allclose(powers @ A[i], ref[0], rtol=1e-12, atol=1e-12)
+        # the same edge alone gives the same numbers as inside the batch
+        np.testing.assert_allclose(cubic(x0[i], x1[i], h[i], ts[i])[0], q_b[i], atol=1e-15)
+    # one shared end state and h broadcast against the batch
+    q_s = cubic(x0, x1[0], 0.3, 0.1)[0]
+    for i in range(3):
+        np.testing.assert_allclose(q_s[i], oracle.hermite(x0[i], x1[0], 0.3, 0.1)[0], atol=1e-12)
 
 
 # ---------------------------------------------------------------------------- costs
@@ -442,8 +462,12 @@ def test_mode_invariance_endpoint_rules():
     x1b[5:] = with_slope(q, qd, 0.3)
     r_up = mode_invariance(b, x0, x1b, 0.4, "L", pre_impact_end=True)
     assert not r_up.ok[0]
-    if r_pre.ok[0]:
-        assert r_pre.reason[0] == ""
+    # the pre-impact edge lands from above: by brute force on 20000 samples the swing ankle
+    # stays above the ground inside (0, h) and reaches it only at t = h, so it must pass
+    t_fine = np.linspace(0.0, 0.4, 20001)
+    g_fine = b.swing_ankle_height(cubic(x0, x1, 0.4, t_fine)[0], "L")
+    assert g_fine[1:-1].min() > 0.0 and abs(g_fine[-1]) < 1e-12
+    assert r_pre.ok[0] and r_pre.reason[0] == ""
     # post-impact start must lift
     x0p = np.concatenate([on_switching_surface(rng, forward=False), np.zeros(5)])
     x0p[5:] = with_slope(x0p[:5], rng.normal(0, 0.3, 5), -0.2)
@@ -520,24 +544,30 @@ def test_bad_inputs_raise_value_errors_naming_the_argument():
     cases = [
         (lambda: cubic(np.zeros(9), x, 0.3, 0.1), "x0"),
         (lambda: cubic(x, nan, 0.3, 0.1), "x1"),
-        (lambda: cubic(x, x, 0.0, 0.1), "h"),
-        (lambda: cubic(x, x, -1.0, 0.1), "h"),
-        (lambda: cubic(x, x, np.nan, 0.1), "h"),
-        (lambda: cubic(x, x, 0.3, np.nan), "t"),
+        (lambda: cubic(x, x, 0.0, 0.1), r"^h must be > 0"),
+        (lambda: cubic(x, x, -1.0, 0.1), r"^h must be > 0"),
+        (lambda: cubic(x, x, np.nan, 0.1), r"^h must be finite"),
+        (lambda: cubic(x, x, 0.3, np.nan), r"^t must be finite"),
         (lambda: cubic(np.zeros((3, 10)), np.zeros((4, 10)), 0.3, 0.1), "batch"),
         (lambda: midpoint_cost(b, x, x, 0.3, "X"), "mode"),
         (lambda: midpoint_cost(b, np.zeros((2, 10)), x, 0.3, ["L"]), "mode"),
         (lambda: midpoint_cost(b, np.zeros((2, 10)), x, 0.3, ["L", "Q"]), "mode"),
-        (lambda: midpoint_cost(b, x, x, 0.3, "L", R=np.eye(5)), "R"),
-        (lambda: midpoint_cost(b, x, x, 0.3, "L", R=-np.eye(6)), "R"),
+        (lambda: midpoint_cost(b, x, x, 0.3, "L", R=np.eye(5)), r"^R must have shape \(6, 6\)"),
+        (
+            lambda: midpoint_cost(b, x, x, 0.3, "L", R=-np.eye(6)),
+            r"^R must be positive semi-definite",
+        ),
         (lambda: exact_cost(b, x, x, 0.3, "L", nodes=0), "nodes"),
-        (lambda: exact_cost(b, x, x, [0.3, -0.1], "L"), "h"),
+        (lambda: exact_cost(b, x, x, [0.3, -0.1], "L"), r"^h must be > 0"),
         (lambda: mode_invariance(b, x, x, 0.3, "L", pre_impact_end="yes"), "pre_impact_end"),
         (lambda: mode_invariance(b, x, x, 0.3, "L", samples=1), "samples"),
         (lambda: realtime_input(b, nan, x, 0.3, 0.1, x[:5], x[5:], "L"), "x_start_measured"),
-        (lambda: realtime_input(b, x, x, 0.3, 0.1, x[:4], x[5:], "L"), "q"),
+        (
+            lambda: realtime_input(b, x, x, 0.3, 0.1, x[:4], x[5:], "L"),
+            r"^q must have shape \(5,\)",
+        ),
         (lambda: realtime_input(b, x, x, 0.3, 0.1, x[:5], x[5:], "LR"), "mode"),
-        (lambda: InterWaypointController(b).start_edge(x, x, 0.0, "L"), "h"),
+        (lambda: InterWaypointController(b).start_edge(x, x, 0.0, "L"), r"^h must be > 0"),
     ]
     for fn, name in cases:
         with pytest.raises(ValueError, match=name):
