@@ -281,3 +281,21 @@ def random_states(seed, k):
     """k seeded random states (q (k, 5) over the whole circle, q̇ (k, 5) ~ N(0, 3))."""
     rng = np.random.default_rng(seed)
     return rng.uniform(-np.pi, np.pi, (k, 5)), rng.normal(0.0, 3.0, (k, 5))
+
+
+def ground_reaction(p: BipedParams, q, qd, qdd, mode):
+    """Stance-foot force (F_x, N) = Σ m (a_c + g ŷ) and CoP = -τ_ankle / N from the ankle.
+
+    Newton on the whole robot (the massless foot passes the ground force to the ankle) and the
+    moment balance of the massless foot about its ankle (sole at the ankle: ankle_height 0).
+    """
+    if p.ankle_height != 0.0:
+        raise ValueError("oracle.ground_reaction assumes ankle_height = 0")
+    q, qd, qdd = (np.asarray(a, float) for a in (q, qd, qdd))
+    F = np.zeros(2)
+    for m, _, segments, _ in bodies(p, mode):
+        _, J, acc = _point(segments, q, qd)
+        F += m * (J @ qdd + acc + np.array([0.0, p.gravity]))
+    u = inverse_dynamics(p, q, qd, qdd, mode)
+    tau = u[4] if mode == "L" else u[5]
+    return F, -tau / F[1]

@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 
+import oracle
 from gbmpc.graph import (
     EdgeSet,
     Graph,
@@ -18,6 +19,7 @@ from gbmpc.graph import (
     solve_dp,
 )
 from gbmpc.graph.io import _seal
+from gbmpc.model import Biped
 
 # ---------------------------------------------------------------------------------------
 # A synthetic two-motion graph: motion A = cycle 0→1→2→0, motion B = cycle 3→4→5→3,
@@ -201,6 +203,7 @@ def test_save_load_round_trip_bit_exact(tmp_path):
     assert h.check().ok
     # saving again gives the same bytes
     p2 = h.save(tmp_path / "h.npz")
+    assert p2.read_bytes() == p.read_bytes()
     assert Graph.load(p2) == g
 
 
@@ -368,7 +371,6 @@ def gait_json(biped, path):
         pl, pr = biped.ankle_positions(q_c)
         lo, hi = (mid, hi) if pr[1] < pl[1] else (lo, mid)
     qd_c = np.array([0.0, -0.4, 0.6, 0.0, 0.2])
-    qd_c[:] = qd_c
     d_plus = biped.impact(q_c, qd_c, "LR").qd_plus
     x_d = np.r_[q_c, d_plus]
     x_a = mirror(x_d)
@@ -411,7 +413,7 @@ def built_spec(tmp_path, biped, profile="paper"):
 
 def test_build_graph_structure(tmp_path, biped):
     from gbmpc.graph import build_graph
-    from gbmpc.transition import midpoint_cost, mode_invariance
+    from gbmpc.transition import mode_invariance
 
     spec = built_spec(tmp_path, biped)
     g = build_graph(spec, biped)
@@ -435,8 +437,38 @@ def test_build_graph_structure(tmp_path, biped):
         g.kinds[E.dst[ev]] == "pre_impact",
     )
     assert mi.ok.all()
-    c = midpoint_cost(biped, X[E.src[ev]], X[E.dst[ev]], E.h[ev], modes[E.src[ev]])
-    assert np.array_equal(c, E.cost_midpoint[ev])
+    # ... and every candidate that was dropped is not: the candidates written out here from
+    # the rules (same mode, no edge out of a pre-impact node, none into a post-impact node)
+    kinds = np.asarray(g.kinds)
+    cand = [
+        (i, j, float(h))
+        for i in range(g.n_nodes)
+        for j in range(g.n_nodes)
+        for h in g.T
+        if kinds[i] != "pre_impact"
+        and kinds[j] != "post_impact"
+        and modes[i] == modes[j]
+        and not (i == j == 0 and h == spec.stand_still_h)  # replaced by the forced loop
+    ]
+    kept = set(zip(E.src[ev].tolist(), E.dst[ev].tolist(), E.h[ev].tolist(), strict=True))
+    assert kept <= set(cand)
+    dropped = [e for e in cand if e not in kept]
+    assert dropped, "the test graph must drop some candidates"
+    di, dj, dh = (np.array(v) for v in zip(*dropped, strict=True))
+    mi_d = mode_invariance(biped, X[di], X[dj], dh, modes[di], kinds[dj] == "pre_impact")
+    assert not mi_d.ok.any(), [dropped[k] for k in np.flatnonzero(mi_d.ok)]
+    # brute force on the kept edges, with hand-written kinematics (tests/oracle.py): the swing
+    # ankle stays above the stance ankle strictly inside every kept edge
+    p = biped.params
+    for e in ev:
+        for t in np.linspace(0.0, E.h[e], 402)[1:-1]:
+            q = oracle.hermite(X[E.src[e]], X[E.dst[e]], E.h[e], t)[0]
+            p_l, p_r = oracle.ankle_positions(p, q)
+            above = p_r[1] - p_l[1] if modes[E.src[e]] == "L" else p_l[1] - p_r[1]
+            assert above > 0.0, (e, t)
+    # the stored cost is eq. (8) at the frozen midpoint, by the independent oracle
+    c = [oracle.midpoint_cost(p, X[E.src[e]], X[E.dst[e]], E.h[e], modes[E.src[e]]) for e in ev]
+    np.testing.assert_allclose(E.cost_midpoint[ev], c, rtol=1e-9, atol=0)
     assert np.all(np.isfinite(E.min_normal[ev]))
     assert set(g.subgraphs) == {"stand", "walk"}
     rep = g.check()
@@ -450,11 +482,43 @@ def test_build_graph_physical_profile(tmp_path, biped):
 
     paper = build_graph(built_spec(tmp_path, biped), biped)
     phys = build_graph(built_spec(tmp_path, biped, "physical"), biped)
-    assert len(phys.edges) <= len(paper.edges)
     E = phys.edges
     p = biped.params
-    forced = E.is_impact | ((E.src == 0) & (E.dst == 0) & (E.h == 0.2))
-    assert np.all(E.contact_ok(1.0, p.foot_heel, p.foot_toe) | forced)
+    spec = built_spec(tmp_path, biped, "physical")
+
+    def triples(edges, mask):
+        return set(
+            zip(
+                edges.src[mask].tolist(),
+                edges.dst[mask].tolist(),
+                edges.h[mask].tolist(),
+                strict=True,
+            )
+        )
+
+    forced = E.is_impact | ((E.src == 0) & (E.dst == 0) & (E.h == spec.stand_still_h))
+    P = paper.edges
+    p_forced = P.is_impact | ((P.src == 0) & (P.dst == 0) & (P.h == spec.stand_still_h))
+    kept, cand = triples(E, ~forced), triples(P, ~p_forced)
+    # the physical graph keeps a strict subset of the paper graph's evaluated edges, and the
+    # same forced edges
+    assert kept < cand
+    assert triples(E, forced) == triples(P, p_forced)
+    X, modes = phys.states, phys.modes
+
+    def worst(src, dst, h):
+        """Brute-force contact margins along the cubic, by the oracle (tests/oracle.py)."""
+        out = []
+        for t in np.linspace(0.0, h, 101):
+            q, qd, v = oracle.hermite(X[src], X[dst], h, t)
+            F, cop = oracle.ground_reaction(p, q, qd, v, modes[src])
+            out.append((F[1], abs(F[0]) - spec.mu * F[1], -p.foot_heel - cop, cop - p.foot_toe))
+        return np.max(np.array(out) * [-1, 1, 1, 1], axis=0)  # violation if any entry > 0
+
+    for e in sorted(kept):
+        assert np.all(worst(*e) <= 1e-9), e  # kept: in contact at every sample
+    for e in sorted(cand - kept):
+        assert np.any(worst(*e) > 0.0), e  # dropped: a sample out of contact
 
 
 def random_states(biped, n, seed=0):
@@ -495,10 +559,31 @@ def test_build_edges_dask_bit_identical(biped):
 
 
 def test_plot_delegates_to_viz(tmp_path):
-    pytest.importorskip("gbmpc.viz")
-    import matplotlib
+    import matplotlib  # part of the core install: an ImportError here is a packaging bug
 
     matplotlib.use("Agg")
+    from matplotlib.patches import FancyArrowPatch
+    from matplotlib.text import Annotation
+
     g = make_graph(two_cycle_edges())
-    g.plot(tmp_path / "graph.png")
-    assert (tmp_path / "graph.png").stat().st_size > 0
+    # what is drawn: the nodes at p_r - p_l (Fig. 4 projection, hand-written kinematics) and
+    # one arrow per node and subgraph, from the node to the head of its first edge
+    fig = g.plot()
+    ax = fig.axes[0]
+    p = Biped().params
+    d = np.array([np.subtract(*oracle.ankle_positions(p, x[:5])[::-1]) for x in g.states])
+    np.testing.assert_allclose(
+        np.c_[ax.lines[0].get_xdata(), ax.lines[0].get_ydata()], d, atol=1e-12
+    )
+    arrows = [a for a in ax.texts if isinstance(a, Annotation)]
+    heads = sorted((tuple(np.round(a.xy, 12)), tuple(np.round(a.xyann, 12))) for a in arrows)
+    want = sorted(
+        (tuple(np.round(d[g.edges.dst[e]], 12)), tuple(np.round(d[n], 12)))
+        for sub in g.subgraphs.values()
+        for n, e in enumerate(sub.first_edge)
+        if e >= 0
+    )
+    assert heads == want and all(isinstance(a.arrow_patch, FancyArrowPatch) for a in arrows)
+    # and to a file: a PNG
+    out = g.plot(tmp_path / "graph.png")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
