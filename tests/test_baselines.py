@@ -7,9 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ca = pytest.importorskip("casadi")
-
-from gbmpc.baselines.nmpc import (  # noqa: E402
+from gbmpc.baselines.nmpc import (
     Motion,
     NMPCController,
     NMPCOptions,
@@ -18,8 +16,8 @@ from gbmpc.baselines.nmpc import (  # noqa: E402
     load_motion,
     symbolic_model,
 )
-from gbmpc.gait import stand_still  # noqa: E402
-from gbmpc.model import MIRROR, Biped  # noqa: E402
+from gbmpc.gait import stand_still
+from gbmpc.model import MIRROR, Biped
 
 ROOT = Path(__file__).resolve().parents[1]
 SLOW = ROOT / "gaits" / "slow.json"
@@ -32,8 +30,7 @@ def biped():
 
 @pytest.fixture(scope="module")
 def slow():
-    if not SLOW.exists():
-        pytest.skip("gaits/slow.json not available")
+    # a shipped file: missing is a packaging bug and must fail, not skip
     return load_motion(SLOW)
 
 
@@ -173,9 +170,17 @@ def test_online_dp_matches_graph_controller():
     ctl.reset(X[0], "L")
     assert ctl.dp_times, "the DP must run online at the reset"
     online = ctl.graph.subgraphs["stand"]
-    np.testing.assert_array_equal(online.first_edge, sg.first_edge)
-    n0 = len(ctl.dp_times)
+    # by hand, N = 4, γ = 0: alternating 0 → 1 → 0 → ... costs 1 per step (4 in all); any
+    # path using the 0 → 0 (5) or 1 → 1 (3) loop costs more.  First edges: 0 → 1 (index 1)
+    # from node 0, 1 → 0 (index 2) from node 1.
+    np.testing.assert_array_equal(online.first_edge, [1, 2])
+    np.testing.assert_allclose(online.cost_to_go, [4.0, 4.0], rtol=0, atol=1e-12)
+    nodes = []
     for k in range(1200):
         ctl.update(k * 1e-3, X[0])
-    assert len(ctl.dp_times) > n0  # a new DP at each waypoint
-    assert ctl.dp_stats()["solves"] == len(ctl.dp_times)
+        nodes.append(ctl.node)
+    # the controller follows 0 -(0.5 s)-> 1 -(0.5 s)-> 0: waypoints reached at 0.5 s and 1.0 s
+    assert [k for k in range(1, 1200) if nodes[k] != nodes[k - 1]] == [500, 1000]
+    assert [d.edge for d in ctl.log if d.event in ("start", "edge")] == [1, 2, 1]
+    # one DP at the reset and one at each of the three decisions (start, 0.5 s, 1.0 s)
+    assert len(ctl.dp_times) == 4 and ctl.dp_stats()["solves"] == 4

@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import oracle
 from gbmpc import _kernels_generated, kernels
 from gbmpc.model import Biped, BipedParams
 
@@ -109,19 +110,16 @@ def test_inverse_dynamics_batch_matches_rnea(biped, mode):
     _assert_close_scaled(got, ref, 1e-12)
 
 
-def test_reference_loop_is_pinocchio(biped):
+def test_reference_loop_and_kernel_match_the_oracle(biped):
+    """Both the Pinocchio reference loop and the generated kernel against tests/oracle.py."""
     q, qd = _states(5, 20)
-    np.testing.assert_array_equal(
-        kernels.mass_matrix_L_reference(biped, q),
-        np.stack([biped.mass_matrix(x, "L") for x in q]),
-    )
-    np.testing.assert_array_equal(
-        kernels.bias_L_reference(biped, q, qd),
-        np.stack([biped.bias(x, y, "L") for x, y in zip(q, qd, strict=True)]),
-    )
-    np.testing.assert_allclose(
-        kernels.mass_matrix_L(biped, q), kernels.mass_matrix_L_reference(biped, q), atol=1e-12
-    )
+    p = biped.params
+    M_ref = np.stack([oracle.dynamics(p, x, np.zeros(5), "L")[0] for x in q])
+    h_ref = np.stack([oracle.dynamics(p, x, y, "L")[1] for x, y in zip(q, qd, strict=True)])
+    np.testing.assert_allclose(kernels.mass_matrix_L_reference(biped, q), M_ref, atol=1e-9)
+    _assert_close_scaled(kernels.bias_L_reference(biped, q, qd), h_ref, 1e-11)
+    np.testing.assert_allclose(kernels.mass_matrix_L(biped, q), M_ref, atol=1e-9)
+    _assert_close_scaled(kernels.bias_L(biped, q, qd), h_ref, 1e-11)
 
 
 def test_param_vector_order():
@@ -153,9 +151,9 @@ def test_shapes_and_chunking():
     assert _kernels_generated.bias_L(q[0], qd[0], p).shape == (5,)
     assert _kernels_generated.mass_matrix_L(np.zeros((0, 5)), p).shape == (0, 5, 5)
     assert biped.mass_matrix_batch(q[0], "R").shape == (1, 5, 5)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"^q must have shape \(k, 5\)"):
         kernels.mass_matrix_L(biped, np.zeros((3, 4)))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"^q and qd must have the same shape"):
         kernels.bias_L(biped, np.zeros((3, 5)), np.zeros((2, 5)))
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gbmpc import Biped
-from gbmpc.graph import GraphSpec, build_graph, solve_dp
+from gbmpc.graph import GraphSpec, build_graph
 
 ROOT = Path(__file__).resolve().parents[1]
 BIPED = Biped()
@@ -55,18 +55,39 @@ def test_stand_still_loops_on_itself(graph):
     assert graph.edges.h[e] == pytest.approx(float(np.min(graph.T)), abs=1e-12)
 
 
+def _value_iteration(src, dst, w, n, N):
+    """J_N of the DP (18) by plain backward recursion over an edge list (no gbmpc code).
+
+    J_0 = 0, J_{k+1}(x) = min over edges e = (x, y) of w_e + J_k(y); also the argmin set of
+    the last stage (every edge attaining the minimum to 1e-9).
+    """
+    J = [0.0] * n
+    for _ in range(N):
+        nxt = [float("inf")] * n
+        for s, d, we in zip(src, dst, w, strict=True):
+            nxt[s] = min(nxt[s], we + J[d])
+        prev, J = J, nxt
+    best = {x: set() for x in range(n)}
+    for e, (s, d, we) in enumerate(zip(src, dst, w, strict=True)):
+        if abs(we + prev[d] - J[s]) <= 1e-9 * max(1.0, abs(J[s])):
+            best[s].add(e)
+    return np.array(J), best
+
+
 def test_bellman_equation_on_the_paper_graph(graph, spec):
+    """The stored cost-to-go and first edges against an independent value iteration."""
     E = graph.edges
     n = graph.n_nodes
+    src, dst = E.src.tolist(), E.dst.tolist()
     for m in spec.motions:
-        J_N = solve_dp(E, n, m.gamma, spec.N, spec.cost).cost_to_go
-        J_M = solve_dp(E, n, m.gamma, spec.N - 1, spec.cost).cost_to_go
-        w = E.weights(m.gamma, spec.cost)
+        # w_e = c_e - γ Pr_e (eq. 14) from the stored edge columns, not from EdgeSet.weights
+        c = E.cost_exact if spec.cost == "exact" else E.cost_midpoint
+        w = (np.asarray(c, float) - m.gamma * np.asarray(E.progress, float)).tolist()
+        J_ref, best = _value_iteration(src, dst, w, n, spec.N)
+        sub = graph.subgraphs[m.name]
+        np.testing.assert_allclose(sub.cost_to_go, J_ref, rtol=1e-9, atol=1e-9)
         for x in range(n):
-            out = np.flatnonzero(E.src == x)
-            rhs = np.min(w[out] + J_M[E.dst[out]])
-            assert abs(J_N[x] - rhs) <= 1e-9 * max(1.0, abs(rhs)), (m.name, x)
-        np.testing.assert_array_equal(J_N, graph.subgraphs[m.name].cost_to_go)
+            assert int(sub.first_edge[x]) in best[x], (m.name, x)
 
 
 def test_every_switch_of_the_scenario_exists(graph):
