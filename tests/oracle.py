@@ -103,7 +103,7 @@ def bodies(p: BipedParams, mode: str):
     ]
 
 
-def _point(segments, q, qd):
+def point_kinematics(segments, q, qd):
     """Position, Jacobian (2, 5) and J̇ q̇ of a point given as link vectors from the ankle."""
     pos, J, acc = np.zeros(2), np.zeros((2, 5)), np.zeros(2)
     for d, row in segments:
@@ -128,7 +128,7 @@ def dynamics(p: BipedParams, q, qd, mode: str):
     M = np.zeros((5, 5))
     h = np.zeros(5)
     for m, inertia, segments, w in bodies(p, mode):
-        _, J, acc = _point(segments, q, qd)
+        _, J, acc = point_kinematics(segments, q, qd)
         M += m * J.T @ J + inertia * np.outer(w, w)
         h += m * J.T @ acc + m * p.gravity * J[1]
     return M, h
@@ -170,7 +170,7 @@ def floating_mass_matrix(p: BipedParams, q, mode):
     q = np.asarray(q, float)
     D = np.zeros((7, 7))
     for m, inertia, segments, w in bodies(p, mode):
-        _, J, _ = _point(segments, q, np.zeros(5))
+        _, J, _ = point_kinematics(segments, q, np.zeros(5))
         Je = np.hstack([J, np.eye(2)])
         we = np.r_[w, 0.0, 0.0]
         D += m * Je.T @ Je + inertia * np.outer(we, we)
@@ -182,7 +182,7 @@ def impact(p: BipedParams, q, qd_minus, kind: str):
     old = kind[0]
     q = np.asarray(q, float)
     D = floating_mass_matrix(p, q, old)
-    _, J_sw, _ = _point(swing_ankle_segments(p, old), q, np.zeros(5))
+    _, J_sw, _ = point_kinematics(swing_ankle_segments(p, old), q, np.zeros(5))
     E = np.hstack([J_sw, np.eye(2)])
     qe_minus = np.r_[np.asarray(qd_minus, float), 0.0, 0.0]  # stance ankle at rest before
     K = np.block([[D, -E.T], [E, np.zeros((2, 2))]])
@@ -192,7 +192,9 @@ def impact(p: BipedParams, q, qd_minus, kind: str):
 
 def landing_ankle_velocity(p: BipedParams, q, qe, kind: str):
     """World velocity of the landing ankle for a floating velocity qe (7,) in (q̇, ṙ)."""
-    _, J_sw, _ = _point(swing_ankle_segments(p, kind[0]), np.asarray(q, float), np.zeros(5))
+    _, J_sw, _ = point_kinematics(
+        swing_ankle_segments(p, kind[0]), np.asarray(q, float), np.zeros(5)
+    )
     return J_sw @ qe[:5] + qe[5:]
 
 
@@ -200,10 +202,10 @@ def angular_momentum_about_landing_ankle(p: BipedParams, q, qe, kind: str):
     """Σ (m (c - a) × ċ + I ω) about the landing ankle a, floating velocity qe (7,)."""
     old = kind[0]
     q, qe = np.asarray(q, float), np.asarray(qe, float)
-    a, _, _ = _point(swing_ankle_segments(p, old), q, np.zeros(5))
+    a, _, _ = point_kinematics(swing_ankle_segments(p, old), q, np.zeros(5))
     total = 0.0
     for m, inertia, segments, w in bodies(p, old):
-        c, J, _ = _point(segments, q, np.zeros(5))
+        c, J, _ = point_kinematics(segments, q, np.zeros(5))
         vc = J @ qe[:5] + qe[5:]
         rel = c - a
         total += m * (rel[0] * vc[1] - rel[1] * vc[0]) + inertia * (w @ qe[:5])
@@ -294,7 +296,7 @@ def ground_reaction(p: BipedParams, q, qd, qdd, mode):
     q, qd, qdd = (np.asarray(a, float) for a in (q, qd, qdd))
     F = np.zeros(2)
     for m, _, segments, _ in bodies(p, mode):
-        _, J, acc = _point(segments, q, qd)
+        _, J, acc = point_kinematics(segments, q, qd)
         F += m * (J @ qdd + acc + np.array([0.0, p.gravity]))
     u = inverse_dynamics(p, q, qd, qdd, mode)
     tau = u[4] if mode == "L" else u[5]

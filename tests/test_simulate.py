@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+import oracle
 from gbmpc.model import Biped, BipedParams, mirror
 from gbmpc.simulate import (
     FAIL_BODY,
@@ -183,7 +184,11 @@ def test_controller_protocol_zoh_and_lift_guard():
     assert tr.cost() == pytest.approx(np.trapezoid(w, tr.t), rel=1e-12)
     assert tr.cost(2.0) == pytest.approx(2 * tr.cost(), rel=1e-12)
     s = tr.at(0.1013)
-    assert s.t == pytest.approx(0.102) and s.mode in ("L", "R")
+    # the sample at or after 0.1013 s on the 500 Hz grid is 0.102 s; the touchdown is later,
+    # so the robot is still in its first mode there
+    assert tr.events[0].t > 0.102
+    assert s.t == pytest.approx(0.102) and s.mode == "L"
+    assert tr.at(tr.events[0].t + 1e-3).mode == "R"
 
 
 def test_trailing_foot_that_does_not_lift_is_a_failure():
@@ -248,10 +253,16 @@ def test_push_velocity_jump(point):
     np.testing.assert_array_equal(tr.x[k, 5:], pe.qd_minus)
     np.testing.assert_array_equal(tr.x[k + 1, 5:], pe.qd_plus)
     dqd = pe.qd_plus - pe.qd_minus
-    # push-point velocity change = J_p M^-1 J_p^T P (1e-12)
+    # impulsive dynamics of the fixed-stance model, M Δq̇ = J_pᵀ P, with M and the push
+    # point's Jacobian J_p from the independent oracle (tests/oracle.py), all five joints
+    segs = oracle.bodies(BIPED.params, "L")[2][2]  # ankle -> torso CoM
+    if point == "hip":
+        segs = segs[:-1]  # ankle -> knee -> hip
+    _, J_o, _ = oracle.point_kinematics(segs, q, np.zeros(5))
+    M_o, _ = oracle.dynamics(BIPED.params, q, np.zeros(5), "L")
+    np.testing.assert_allclose(dqd, np.linalg.solve(M_o, J_o.T @ P), atol=1e-11)
     J = push_jacobian(BIPED, q, "L", point)
-    M = BIPED.mass_matrix(q, "L")
-    np.testing.assert_allclose(J @ dqd, J @ np.linalg.solve(M, J.T @ P), atol=1e-12)
+    np.testing.assert_allclose(J, J_o, atol=1e-12)
     # independent check on the floating model: D_e dqe = E^T Lambda + J_pe^T P, E dqe = 0
     D = BIPED.floating_mass_matrix(q)
     E = np.hstack([BIPED.ankle_jacobians(q)[0], np.eye(2)])
@@ -274,7 +285,12 @@ def test_fall_from_standing_with_lean_is_reported():
     x0 = np.concatenate([[lean, lean, lean + 0.3, 0.0, 0.6], np.zeros(5)])
     tr = simulate(BIPED, zero, x0, "L", 2.0)
     assert tr.fell and tr.status == "fell"
-    assert tr.failure in FAILURES and tr.failure_detail
+    # zero torque: the leaning robot falls onto its swing foot; the passive trailing leg lifts
+    # (upward ankle velocity just after the strike) and is dragged back to the ground
+    assert tr.failure == FAIL_NOLIFT and tr.failure in FAILURES and tr.steps >= 1
+    assert tr.events[-1].lifting_ankle_velocity[1] > 0.0
+    assert abs(BIPED.swing_ankle_height(tr.x[-1, :5], tr.mode[-1])) <= 1e-6
+    assert tr.mode[-1] == tr.events[-1].new_mode
     assert 0 < tr.fail_time < 2.0 and tr.t[-1] == pytest.approx(tr.fail_time)
     # the hip criterion alone (no touchdowns): stops where the hip crosses hip_min
     only_hip = FallCriteria(hip_min=0.5, body_max=None, knees=False, swing_foot=False)
