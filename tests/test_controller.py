@@ -19,20 +19,20 @@ from gbmpc.controller import (
     GraphController,
     ResetResult,
     Scenario,
+    run_scenario,
     survival_sweep,
 )
+from gbmpc.gait import Gait
 from gbmpc.model import Biped, BipedParams
-from gbmpc.simulate import simulate
+from gbmpc.simulate import FAIL_BODY, Push, simulate
 from gbmpc.transition import realtime_input
 
 ROOT = Path(__file__).resolve().parents[1]
 GAITS = ROOT / "gaits"
 BIPED = Biped()
 
-pytestmark = pytest.mark.skipif(
-    not (GAITS / "slow.json").exists() or not (GAITS / "fast.json").exists(),
-    reason="gaits/slow.json and gaits/fast.json are needed",
-)
+# gaits/slow.json and gaits/fast.json are shipped files: if they are missing the graph fixture
+# fails (a packaging bug), it is not skipped
 
 
 @pytest.fixture(scope="module")
@@ -319,6 +319,11 @@ def test_torso_mass_error_in_the_simulator_only(graph, law):
     if law in ("reanchor", "pd"):
         assert not tr.fell, tr.failure_detail
         assert len(tr.events) >= 3
+    else:  # "paper": the torso tips over before the first touchdown (T of the slow gait)
+        T_step = Gait.from_json(str(GAITS / "slow.json")).T
+        assert tr.fell and tr.failure == FAIL_BODY and len(tr.events) == 0
+        assert tr.fail_time < T_step
+        assert abs(tr.x[-1, 0]) == pytest.approx(1.0, abs=1e-6)  # FallCriteria.body_max
     print(f"{law}: fell={tr.fell} ({tr.failure}) steps={len(tr.events)}", ctl.summary()["events"])
 
 
@@ -428,8 +433,33 @@ def test_survival_sweep_smoke(graph):
     )
     r = res["pd"]
     assert r.nominal_survives and r.nominal_steps == 2
-    assert 0.0 <= r.push_forward <= 20.0 and 0.0 <= r.mass_up <= 0.2
-    assert r.sims == len(r.detail) >= 3
+    # one halving: the result is on the grid {0, max/2, max}
+    assert r.push_forward in (0.0, 10.0, 20.0) and r.mass_up in (0.0, 0.1, 0.2)
+    # re-derived by direct simulation (run_scenario, not the sweep): the push time from the
+    # nominal touchdowns, survival at the reported value, a fall one grid step above it
+    nominal, _ = run_scenario(graph, sc, "pd")
+    t = [0.0] + [e.t for e in nominal.events]
+    assert r.push_time == pytest.approx(t[1] + 0.3 * (t[2] - t[1]), abs=1e-12)
+
+    def survives(push=0.0, mass=0.0):
+        real = Biped(BipedParams(m_body=BIPED.params.m_body * (1.0 + mass)))
+        tr, _ = run_scenario(
+            graph, sc, "pd", sim_biped=real, pushes=(Push(r.push_time, push, sc.push_point),)
+        )
+        return not tr.fell and len(tr.events) >= sc.steps
+
+    assert survives(push=r.push_forward)
+    if r.push_forward < 20.0:
+        assert not survives(push=r.push_forward + 10.0)
+    assert survives(mass=r.mass_up)
+    if r.mass_up < 0.2:
+        assert not survives(mass=r.mass_up + 0.1)
+    # the trials: nominal, then per quantity the maximum and (if it fails) the midpoint
+    assert (
+        r.sims
+        == len(r.detail)
+        == 1 + sum(1 if v == m else 2 for v, m in ((r.push_forward, 20.0), (r.mass_up, 0.2)))
+    )
 
 
 def test_reanchor_late_call_goes_to_the_next_edge(graph):
