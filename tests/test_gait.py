@@ -7,7 +7,6 @@ marked ``slow`` (tiny budgets).
 from __future__ import annotations
 
 import copy
-import importlib.util
 import json
 from dataclasses import replace
 from pathlib import Path
@@ -15,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import oracle
 from gbmpc import constraints as cons
 from gbmpc.gait import (
     SCHEMA,
@@ -35,16 +35,6 @@ from gbmpc.model import MIRROR, Biped
 ROOT = Path(__file__).resolve().parents[1]
 GAITS = ROOT / "gaits"
 
-# Regression values of the shipped gaits: J_cycle (17) under both costs (recomputed from the
-# waypoints by gbmpc.cost), speed [m/s].  Tolerance: 1e-6 relative (the waypoints are stored
-# exactly; only the dynamics kernels' rounding enters).
-REGRESSION = {
-    "slow": (-2732.1364327493193, 1575.3722577778403, 0.653966010317776),
-    "fast": (-6779.122035444905, -1323.1140393470105, 0.718427464066491),
-    "slow_paper": (337428.20885084965, -9501.773908198558, 0.3463251921150697),
-    "fast_paper": (327847.0833540564, -19082.899404991767, 0.3463251921150697),
-}
-
 
 @pytest.fixture(scope="module")
 def biped():
@@ -52,10 +42,8 @@ def biped():
 
 
 def _load(name):
-    path = GAITS / f"{name}.json"
-    if not path.exists():
-        pytest.skip(f"{path} not shipped")
-    return Gait.from_json(str(path))
+    """A shipped gait; a missing file is a packaging bug and fails (no skip)."""
+    return Gait.from_json(str(GAITS / f"{name}.json"))
 
 
 @pytest.fixture(scope="module")
@@ -181,23 +169,31 @@ def test_batched_costs_equal_the_shared_ones(biped, slow):
 
 
 @pytest.mark.parametrize("name", ["slow", "fast", "slow_paper", "fast_paper"])
-def test_J_cycle_regression(biped, name):
-    from gbmpc.cost import path_cost
+def test_J_cycle_and_speed_from_the_waypoints(biped, name):
+    """The stored J_cycle (17) and speed, re-derived from the waypoints by the oracle.
 
+    J_cycle = Σ over the half cycle a -(T1)-> b -(T-T1)-> c of (transition cost - γ Pr), with
+    the transition cost and Pr from tests/oracle.py (hand-written dynamics and kinematics; the
+    exact cost with the library's 8 Gauss-Legendre nodes, the midpoint cost exactly).  Speed =
+    step length / half-cycle time, the step length being p_r - p_l at the pre-impact waypoint c
+    (both feet on the ground).
+    """
     g = _load(name)
-    xs = np.stack([g.x("a"), g.x("b"), g.x("c")])
+    p = biped.params
+    xs = [g.x("a"), g.x("b"), g.x("c")]
     hs = [g.T1, g.T - g.T1]
-    for cost in ("exact", "midpoint"):
-        J = path_cost(biped, xs, hs, ["L", "L"], g.gamma, cost=cost)
-        assert J == pytest.approx(g.metrics[f"J_cycle_{cost}"], rel=1e-8)
-    ref = REGRESSION[name]
-    if ref is not None:
-        assert g.metrics["J_cycle_exact"] == pytest.approx(ref[0], rel=1e-6)
-        assert g.metrics["J_cycle_midpoint"] == pytest.approx(ref[1], rel=1e-6)
-        assert g.speed == pytest.approx(ref[2], rel=1e-6)
-    # a half cycle advances the hip by exactly one step length
-    p_l, p_r = biped.ankle_positions(g.waypoints["c"].q)
-    assert g.step_length == pytest.approx(p_r[0] - p_l[0], abs=1e-12)
+    pr = sum(oracle.progress(p, x0[:5], x1[:5], "L") for x0, x1 in zip(xs, xs[1:], strict=False))
+    for cost, fn in (("exact", oracle.exact_cost), ("midpoint", oracle.midpoint_cost)):
+        c = sum(fn(p, x0, x1, h, "L") for x0, x1, h in zip(xs, xs[1:], hs, strict=False))
+        assert g.metrics[f"J_cycle_{cost}"] == pytest.approx(c - g.gamma * pr, rel=1e-8)
+    p_l, p_r = oracle.ankle_positions(p, g.waypoints["c"].q)
+    assert abs(p_l[1] - p_r[1]) < 1e-12
+    step = p_r[0] - p_l[0]
+    assert g.step_length == pytest.approx(step, abs=1e-12)
+    # the hip travels one step per half cycle: Pr over a -> c is the step length too
+    assert pr == pytest.approx(step, abs=1e-12)
+    assert g.speed == pytest.approx(step / g.T, rel=1e-12)
+    assert g.metrics["speed"] == pytest.approx(step / g.T, rel=1e-12)
 
 
 # ---------------------------------------------------------------------------- physical margins
@@ -223,7 +219,9 @@ def test_physical_margins_by_brute_force(biped, evaluated):
             N, Fx, cop = gr["force"][:, 1], gr["force"][:, 0], gr["cop"]
             assert N.min() >= 0.05 * W - 1e-6
             assert np.all(np.abs(Fx) <= 0.8 * N + 1e-6)
-            assert cop.min() >= -0.15 - 1e-9 and cop.max() <= 0.15 + 1e-9
+            # the README's design margin: the CoP stays 3 cm inside heel and toe
+            heel, toe = biped.params.foot_heel, biped.params.foot_toe
+            assert cop.min() >= -heel + 0.03 - 1e-9 and cop.max() <= toe - 0.03 + 1e-9
             assert q[:, 3].min() >= -1e-9 and q[:, 4].min() >= -1e-9
             assert np.abs(q[:, 0]).max() <= np.deg2rad(45) + 1e-9
             u = biped.inverse_dynamics_batch(q, qd, v, mode)
@@ -347,16 +345,48 @@ def test_metrics_reported(slow):
         "optimiser",
     ):
         assert key in m, key
+    # the values, re-derived (not read back): kinematic ones from the definitions ...
+    T, W = slow.T, 9.81 * (20.0 + 2 * 10.0 + 2 * 10.0)  # Table I weight [N]
+    p_l, p_r = oracle.ankle_positions(Biped().params, slow.waypoints["c"].q)
+    step = p_r[0] - p_l[0]
+    assert m["step_length"] == pytest.approx(step, abs=1e-12)
+    assert m["step_period"] == pytest.approx(T, abs=1e-12)
+    assert m["speed"] == pytest.approx(step / T, rel=1e-12)
+    assert m["torque_cost_per_m"] == pytest.approx(sum(m["transition_cost_exact"]) / step, rel=1e-9)
+    assert m["min_normal_fraction"] == pytest.approx(m["min_normal_force"] / W, rel=1e-9)
+    # ... the contact ones by brute force with the oracle on the half cycle (mode L)
+    p = Biped().params
+    N, Fx, cop, u = [], [], [], []
+    for a_, b_, h, _ in slow.edges()[:2]:
+        for t in np.linspace(0.0, h, 301):
+            q, qd, v = oracle.hermite(slow.x(a_), slow.x(b_), h, t)
+            F, c = oracle.ground_reaction(p, q, qd, v, "L")
+            N.append(F[1])
+            Fx.append(F[0])
+            cop.append(c)
+            u.append(oracle.inverse_dynamics(p, q, qd, v, "L"))
+    N, Fx, cop, u = map(np.array, (N, Fx, cop, u))
+    # sampled extremes are inside the reported ones and within sampling error of them
+    assert m["min_normal_force"] <= N.min() + 1e-6 and N.min() - m["min_normal_force"] < 0.5
+    assert m["cop_range"][0] <= cop.min() + 1e-9 and cop.min() - m["cop_range"][0] < 1e-3
+    assert m["cop_range"][1] >= cop.max() - 1e-9 and m["cop_range"][1] - cop.max() < 1e-3
+    ratio = np.max(np.abs(Fx) / N)
+    # the stored friction ratio is a maximum over the library's sample grid (no root
+    # refinement): measured 6e-7 below the oracle's 301-sample maximum, hence 1e-5 here
+    assert m["max_friction_ratio"] >= ratio - 1e-5 and m["max_friction_ratio"] - ratio < 1e-3
+    np.testing.assert_allclose(m["peak_torques"], np.abs(u).max(axis=0), rtol=1e-3, atol=1e-6)
+    assert m["peak_torques"][5] == 0.0  # the swing (right) ankle of mode L carries no torque
+    # the strike: the oracle's impact of c gives the stored impulse; it pushes up, inside μ
+    _, lam, _ = oracle.impact(p, slow.waypoints["c"].q, slow.waypoints["c"].qd, "LR")
+    np.testing.assert_allclose(m["impact_impulse"], lam, rtol=1e-9, atol=1e-9)
+    assert lam[1] > 0 and abs(lam[0]) <= 0.8 * lam[1]
+    assert m["landing_velocity"][1] < 0 < m["lift_velocity"]
+    # the optimiser: SLSQP refined an infeasible Nelder-Mead point (measured on the shipped
+    # gait), so its J may be above Nelder-Mead's; the chosen J is the gait's own J_cycle
     o = m["optimiser"]
     assert o["refined_not_worse"]
-    # "not worse" among feasible points: a Nelder-Mead point that violates the constraints on
-    # the grid is no reference for the refined (feasible) one
-    assert (
-        o["J_refined"] is None
-        or o["J_refined"] <= o["J_nelder_mead"] + 1e-9
-        or (o["chosen"] == "nelder-mead")
-        or not o.get("nelder_mead_grid_feasible", True)
-    )
+    assert o["chosen"] == "slsqp" and o["nelder_mead_grid_feasible"] is False
+    assert o["J_refined"] == pytest.approx(m["J_cycle_exact"], rel=1e-12)
 
 
 def test_plot_delegates_to_viz(monkeypatch, slow):
@@ -373,6 +403,23 @@ def test_sample_for_plots(biped, slow):
     assert s["q"].shape[1] == 5 and len(s["t"]) == len(s["mode"])
     assert set(s["mode"]) == {"L", "R"}
     assert np.all(np.diff(s["t"]) > 0)
+    assert s["t"][0] == 0.0 and s["t"][-1] < 2 * slow.T
+    # every sample is the cubic of the edge holding its time, with the oracle's dynamics
+    p = biped.params
+    starts = np.cumsum([0.0] + [h for *_, h, _ in slow.edges()])
+    for i in range(len(s["t"])):
+        k = int(np.searchsorted(starts, s["t"][i], side="right")) - 1
+        a, b, h, md = slow.edges()[k]
+        assert s["mode"][i] == md
+        q, qd, v = oracle.hermite(slow.x(a), slow.x(b), h, s["t"][i] - starts[k])
+        np.testing.assert_allclose(s["q"][i], q, atol=1e-9)
+        np.testing.assert_allclose(s["qd"][i], qd, atol=1e-8)
+        u = oracle.inverse_dynamics(p, q, qd, v, md)
+        np.testing.assert_allclose(s["u"][i], u, atol=1e-7)
+        F, cop = oracle.ground_reaction(p, q, qd, v, md)
+        np.testing.assert_allclose(s["force"][i], F, atol=1e-7)
+        assert s["cop"][i] == pytest.approx(cop, abs=1e-9)
+        assert s["stance_x"][i] == (0.0 if md == "L" else pytest.approx(slow.step_length))
 
 
 # ---------------------------------------------------------------------------- stand still
@@ -399,7 +446,6 @@ def test_stand_still_override_and_errors(biped):
 
 
 # ---------------------------------------------------------------------------- hybrid closure
-@pytest.mark.skipif(importlib.util.find_spec("gbmpc.simulate") is None, reason="no simulator")
 @pytest.mark.parametrize("name", ["slow", "fast"])
 def test_cycle_closes_in_hybrid_simulation(biped, name):
     from gbmpc.simulate import simulate
