@@ -220,7 +220,6 @@ def test_ground_reaction_is_total_momentum_rate():
 def _impact_case(rng):
     q = on_s_lr(rng.uniform(-0.2, 0.3), rng.uniform(0.15, 0.4), 0.0, 0.0)
     q[3] = q[4] = rng.uniform(0.0, 0.3)  # equal knees keep both ankles level
-    q[1] -= 0.0
     qd = rng.normal(scale=1.0, size=5)
     return q, qd
 

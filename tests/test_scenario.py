@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import oracle
 from gbmpc import Biped
 from gbmpc.graph import GraphSpec, build_graph
 from gbmpc.scenario import SUMMARY_SCHEMA, PaperScenario, run_paper_scenario
@@ -67,17 +68,50 @@ def test_speeds_order_stand_slow_fast(run):
     assert v[1] > 0.3
 
 
+def _hip_x(q, mode, stance_x):
+    """World x of the hip: the stance ankle's world x minus its hip-relative x (oracle)."""
+    p_l, p_r = oracle.ankle_positions(BIPED.params, q)
+    return stance_x - (p_l if mode == "L" else p_r)[0]
+
+
 def test_summary_schema_and_regression(run):
     s = run.summary()
+    tr = run.trajectory
     assert s["schema"] == SUMMARY_SCHEMA
     assert {"motion", "steps", "duration_s", "mean_speed_mps"} <= set(s["phases"][0])
     assert {"fell", "steps", "distance_m"} <= set(s["run"])
     assert {"update_us_median", "update_us_p99"} <= set(s["controller"])
-    # regression (seeded nothing: deterministic simulation); tolerances: 1 % on distance and
-    # cost, exact step count
+    # footholds, re-derived: each touchdown moves the stance foot by the hip-relative ankle
+    # offset (landing - stance) of the pre-impact posture (hand-written kinematics)
+    foot = float(tr.stance_x[0])
+    for ev in tr.events:
+        p_l, p_r = oracle.ankle_positions(BIPED.params, ev.q)
+        foot += (p_r - p_l)[0] if ev.kind == "LR" else (p_l - p_r)[0]
+        assert ev.foothold_x == pytest.approx(foot, abs=1e-9)
+    # distance = hip travel = sum of the steps + the change of the hip over its stance foot
+    hip0 = _hip_x(tr.x[0, :5], tr.mode[0], tr.stance_x[0])
+    hip1 = _hip_x(tr.x[-1, :5], tr.mode[-1], foot)
+    assert s["run"]["distance_m"] == pytest.approx(hip1 - hip0, abs=1e-9)
+    # per phase: speed = the same derivation over the phase / its duration; steps add up
+    lab = np.asarray(run.motion)
+    edges = np.flatnonzero(lab[1:] != lab[:-1]) + 1
+    bounds = list(zip(np.r_[0, edges], np.r_[edges, len(lab)], strict=True))
+    assert len(bounds) == len(s["phases"])
+    for (i0, i1), ph in zip(bounds, s["phases"], strict=True):
+        d = _hip_x(tr.x[i1 - 1, :5], tr.mode[i1 - 1], tr.stance_x[i1 - 1]) - _hip_x(
+            tr.x[i0, :5], tr.mode[i0], tr.stance_x[i0]
+        )
+        dur = tr.t[i1 - 1] - tr.t[i0]
+        assert ph["duration_s"] == pytest.approx(dur, abs=1e-12)
+        assert ph["mean_speed_mps"] == pytest.approx(d / dur if dur > 0 else 0.0, abs=1e-9)
+        assert ph["steps"] == sum(tr.t[i0] < e.t <= tr.t[i1 - 1] for e in tr.events)
+    assert s["run"]["steps"] == len(tr.events) == sum(ph["steps"] for ph in s["phases"])
+    # the commanded steps (3 per walking phase) plus the steps the stand-still subgraph takes
+    assert s["run"]["steps"] == 9 + s["phases"][-1]["steps"]
+    assert s["controller"]["update_us_median"] <= s["controller"]["update_us_p99"]
+    # the figures the README states for this run (behaviour must not change): 10 steps, 6.44 m
     assert s["run"]["steps"] == 10
-    assert s["run"]["distance_m"] == pytest.approx(6.44, rel=0.01)
-    assert s["phases"][2]["mean_speed_mps"] == pytest.approx(0.701, rel=0.01)
+    assert round(s["run"]["distance_m"], 2) == 6.44
     assert s["run"]["max_deviation_rad"] < 0.05
 
 
