@@ -319,6 +319,14 @@ def test_json_round_trip_exact(slow, tmp_path):
         assert len(w["q"]) == 5 and len(w["qd"]) == 5 and w["mode"] in ("L", "R")
     for key in ("gamma", "profile", "cost", "T1", "T", "metrics"):
         assert key in d
+    # the values survive the text exactly (shortest repr of float64), and the file is a gait:
+    # the modes of a..f, 0 < T1 < T, and the mirror relation (16) x_e = C x_b in the raw JSON
+    for k, w in d["waypoints"].items():
+        assert np.array(w["q"]).tobytes() == slow.waypoints[k].q.tobytes()
+        assert np.array(w["qd"]).tobytes() == slow.waypoints[k].qd.tobytes()
+    assert [d["waypoints"][k]["mode"] for k in "abcdef"] == list("LLLRRR")
+    assert 0.0 < d["T1"] < d["T"] and d["gamma"] == slow.gamma == 6000.0
+    np.testing.assert_allclose(d["waypoints"]["e"]["q"], MIRROR @ d["waypoints"]["b"]["q"], atol=0)
     with pytest.raises(ValueError, match="schema"):
         Gait.from_dict({**d, "schema": "other/1"})
 

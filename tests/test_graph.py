@@ -543,7 +543,8 @@ def test_build_edges_process_pool_bit_identical(biped):
 
 @pytest.mark.slow
 def test_build_edges_dask_bit_identical(biped):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # installed by ".[all]": missing must fail, not skip
+
     from gbmpc.graph import build_edges
 
     X, modes, kinds = random_states(biped, 12, seed=1)

@@ -6,13 +6,12 @@ physical difference, so the tolerances of the dynamics check scale with it.
 
 from __future__ import annotations
 
+import mujoco  # installed by ".[all]" (extra mujoco): missing must fail, not skip
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
-
-from gbmpc.model import Biped, BipedParams, mirror  # noqa: E402
-from gbmpc.validate.mujoco_check import (  # noqa: E402
+from gbmpc.model import Biped, BipedParams, mirror
+from gbmpc.validate.mujoco_check import (
     FOOT_MASS,
     compare_dynamics,
     cubic_reference,
