@@ -124,7 +124,7 @@ def test_empty_and_errors():
     sg = solve_dp(E, 3, 1.0, 2)
     assert np.all(sg.first_edge == -1) and np.all(np.isinf(sg.cost_to_go))
     E = random_edges(np.random.default_rng(0), 4, 10)
-    with pytest.raises(ValueError, match="N"):
+    with pytest.raises(ValueError, match=r"^N must be >= 1"):
         solve_dp(E, 4, 1.0, 0)
     with pytest.raises(ValueError, match="cost"):
         solve_dp(E, 4, 1.0, 2, cost="bogus")

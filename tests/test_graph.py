@@ -225,7 +225,7 @@ def test_truncated_refused(tmp_path):
     with pytest.raises(ValueError, match="truncated"):
         Graph.load(p)
     p.write_bytes(b"")
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="truncated or not a gbmpc graph"):
         Graph.load(p)
 
 

@@ -382,7 +382,7 @@ def test_trajectory_is_read_only():
     x0 = np.concatenate([Q_BAL, np.zeros(5)])
     tr = simulate(BIPED, gravity_comp, x0, "L", 0.01)
     assert isinstance(tr, Trajectory)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         tr.x[0, 0] = 1.0
     with pytest.raises(AttributeError):
         tr.fell = True

@@ -531,7 +531,7 @@ def test_realtime_input_gives_the_cubic_acceleration(mode):
 
 def test_controller_requires_start_edge():
     ctrl = InterWaypointController(biped())
-    with pytest.raises(RuntimeError):
+    with pytest.raises(RuntimeError, match="start_edge must be called before input"):
         ctrl.input(0.0, np.zeros(5), np.zeros(5))
 
 
