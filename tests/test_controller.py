@@ -436,24 +436,23 @@ def test_survival_sweep_smoke(graph):
     # one halving: the result is on the grid {0, max/2, max}
     assert r.push_forward in (0.0, 10.0, 20.0) and r.mass_up in (0.0, 0.1, 0.2)
     # re-derived by direct simulation (run_scenario, not the sweep): the push time from the
-    # nominal touchdowns, survival at the reported value, a fall one grid step above it
+    # nominal touchdowns, then the bisection's verdicts
     nominal, _ = run_scenario(graph, sc, "pd")
     t = [0.0] + [e.t for e in nominal.events]
     assert r.push_time == pytest.approx(t[1] + 0.3 * (t[2] - t[1]), abs=1e-12)
 
     def survives(push=0.0, mass=0.0):
         real = Biped(BipedParams(m_body=BIPED.params.m_body * (1.0 + mass)))
-        tr, _ = run_scenario(
-            graph, sc, "pd", sim_biped=real, pushes=(Push(r.push_time, push, sc.push_point),)
-        )
+        pushes = (Push(r.push_time, push, sc.push_point),) if push else ()
+        tr, _ = run_scenario(graph, sc, "pd", sim_biped=real, pushes=pushes)
         return not tr.fell and len(tr.events) >= sc.steps
 
-    assert survives(push=r.push_forward)
-    if r.push_forward < 20.0:
-        assert not survives(push=r.push_forward + 10.0)
-    assert survives(mass=r.mass_up)
-    if r.mass_up < 0.2:
-        assert not survives(mass=r.mass_up + 0.1)
+    # the same one-halving bisection, done here by direct simulation
+    def expected(ok, hi):
+        return hi if ok(hi) else (hi / 2 if ok(hi / 2) else 0.0)
+
+    assert r.push_forward == expected(lambda v: survives(push=v), 20.0)
+    assert r.mass_up == expected(lambda v: survives(mass=v), 0.2)
     # the trials: nominal, then per quantity the maximum and (if it fails) the midpoint
     assert (
         r.sims
