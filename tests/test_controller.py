@@ -304,8 +304,9 @@ def test_torso_mass_error_in_the_simulator_only(graph, law):
     """Torso +10 % in the simulated robot only, ZOH 1 kHz, paper profile, 3 s from slow.a.
 
     Must not crash; every touchdown must be physical (Λ_y > 0).  Measured: "paper" loses the
-    torso (|θ_body| > 1 rad) within the first step; "reanchor" and "pd" walk, touching down
-    0.2–0.5 ms late (the late rule extrapolates the cubic).
+    torso (|θ_body| > 1 rad) within the first step; every law with feedback inside the edge
+    ("reanchor", "pd", "qp", "mpc") walks, touching down 0.2–0.5 ms late (the late rule
+    extrapolates the cubic).
     """
     a = node(graph, "slow.a")
     real = Biped(BipedParams(m_body=1.1 * BIPED.params.m_body))
@@ -316,7 +317,7 @@ def test_torso_mass_error_in_the_simulator_only(graph, law):
         assert ev.impulse[1] > 0.0
     n_decided = sum(d.event in ("impact", "reenter") for d in ctl.log)
     assert n_decided == len(tr.events)  # every touchdown taken
-    if law in ("reanchor", "pd"):
+    if law != "paper":
         assert not tr.fell, tr.failure_detail
         assert len(tr.events) >= 3
     else:  # "paper": the torso tips over before the first touchdown (T of the slow gait)
