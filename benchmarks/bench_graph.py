@@ -153,7 +153,7 @@ def bench_edges(X, modes, kinds, T, chunk_size, repeats, workers_list=(1, 2), la
 def bench_mode_invariance(X, modes, kinds, T, chunk_size, repeats):
     """µs per candidate edge of the certified check alone (verdict-only path of the build)."""
     from gbmpc.model import Biped
-    from gbmpc.transition import _mode_invariance_ok, mode_invariance
+    from gbmpc.transition import mode_invariance, mode_invariance_ok
 
     biped = Biped()
     src, dst, h = candidate_edges(modes, kinds, T)
@@ -165,7 +165,7 @@ def bench_mode_invariance(X, modes, kinds, T, chunk_size, repeats):
         cpu = {}
         _, best, _ = _timed(
             lambda s=s: [
-                _mode_invariance_ok(
+                mode_invariance_ok(
                     biped, X[src[c]], X[dst[c]], h[c], modes[src[c]], pre[c], samples=s
                 )
                 for c in chunks

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from gbmpc.model import IMPACTS, MODES, Biped, check_vector
-from gbmpc.transition import _as_edges, check_weight, exact_cost, midpoint_cost
+from gbmpc.transition import as_edges, check_weight, exact_cost, midpoint_cost
 
 __all__ = ["COSTS", "progress", "edge_costs", "path_cost"]
 
@@ -112,7 +112,7 @@ def edge_costs(biped: Biped, x0, x1, h, mode, gamma, cost: str = "midpoint", R=N
     cost = _check_cost(cost)
     gamma = _check_gamma(gamma)
     R = check_weight(R)
-    a, b, hh, batched = _as_edges(x0, x1, h, positive_h=False)
+    a, b, hh, batched = as_edges(x0, x1, h, positive_h=False)
     k = hh.shape[0]
     m = _modes(mode, k, allow_impacts=True)
     flow = np.isin(m, np.array(MODES, dtype=object))

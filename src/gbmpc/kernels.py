@@ -10,9 +10,13 @@ tests hold it to Pinocchio at 1e-12 (scale-aware).  Mode R follows by the mirror
 (:meth:`~gbmpc.model.Biped.mass_matrix`, :meth:`~gbmpc.model.Biped.bias`), kept for tests and
 benchmarks.
 
+The kernels take the parameters (a ``BipedParams``, or anything with a ``params``
+attribute such as a ``Biped``), so this module sits below :mod:`gbmpc.model` and imports
+nothing from it.
+
 Measured cost, µs per state (best of 7; 2-core Intel Xeon VM shared with other jobs, load
 average ≈ 4 during the run, so these are pessimistic; numpy 2.4, OpenBLAS, Table-I params;
-``python -m gbmpc.kernels`` reprints them)::
+``python benchmarks/bench_kernels.py`` reprints them)::
 
     k        M kernel   h kernel   M+h kernel   M+h Pinocchio loop
     10000    0.24       0.21       0.47-0.70    24-33
@@ -40,7 +44,6 @@ __all__ = [
     "bias_L",
     "mass_matrix_L_reference",
     "bias_L_reference",
-    "benchmark",
 ]
 
 #: Order of the parameter vector of the generated kernel.
@@ -72,17 +75,28 @@ def _as_batch(x, name: str) -> np.ndarray:
     return a
 
 
-def mass_matrix_L(biped, q: np.ndarray) -> np.ndarray:
-    """M_L(q) for q of shape (k, 5) -> (k, 5, 5) [kg m^2] (generated closed form)."""
-    return _gen.mass_matrix_L(_as_batch(q, "q"), param_vector(biped.params))
+def _params(params):
+    """The ``BipedParams`` of ``params`` (itself, or the ``params`` attribute of a ``Biped``)."""
+    return getattr(params, "params", params)
 
 
-def bias_L(biped, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """h_L(q, qd) for (k, 5) inputs -> (k, 5) [N m] (generated closed form)."""
+def mass_matrix_L(params, q: np.ndarray) -> np.ndarray:
+    """M_L(q) for q of shape (k, 5) -> (k, 5, 5) [kg m^2] (generated closed form).
+
+    ``params`` is a ``BipedParams`` (or a ``Biped``, whose ``params`` are used).
+    """
+    return _gen.mass_matrix_L(_as_batch(q, "q"), param_vector(_params(params)))
+
+
+def bias_L(params, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """h_L(q, qd) for (k, 5) inputs -> (k, 5) [N m] (generated closed form).
+
+    ``params`` is a ``BipedParams`` (or a ``Biped``, whose ``params`` are used).
+    """
     q, qd = _as_batch(q, "q"), _as_batch(qd, "qd")
     if q.shape != qd.shape:
         raise ValueError(f"q and qd must have the same shape, got {q.shape} and {qd.shape}")
-    return _gen.bias_L(q, qd, param_vector(biped.params))
+    return _gen.bias_L(q, qd, param_vector(_params(params)))
 
 
 def mass_matrix_L_reference(biped, q: np.ndarray) -> np.ndarray:
@@ -94,49 +108,3 @@ def bias_L_reference(biped, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     """h_L(q, qd) by a loop over Pinocchio: (k, 5), (k, 5) -> (k, 5)."""
     q, qd = _as_batch(q, "q"), _as_batch(qd, "qd")
     return np.stack([biped.bias(qi, qdi, "L") for qi, qdi in zip(q, qd, strict=True)])
-
-
-def benchmark(ks=(10_000, 100), repeat: int = 7, seed: int = 0) -> list[dict]:
-    """Time the kernel against the Pinocchio loop; µs per state (best of ``repeat``)."""
-    import timeit
-
-    from gbmpc.model import Biped
-
-    biped = Biped()
-    rng = np.random.default_rng(seed)
-    rows = []
-    for k in ks:
-        q = rng.uniform(-np.pi, np.pi, (k, 5))
-        qd = rng.normal(0.0, 2.0, (k, 5))
-        k_ref = min(k, 1000)
-
-        def best(f, n, k=k):
-            number = max(1, int(2e4 // k))
-            return min(timeit.repeat(f, number=number, repeat=repeat)) / number / n * 1e6
-
-        rows.append(
-            {
-                "k": k,
-                "M": best(lambda q=q: mass_matrix_L(biped, q), k),
-                "h": best(lambda q=q, qd=qd: bias_L(biped, q, qd), k),
-                "M+h": best(lambda q=q, qd=qd: (mass_matrix_L(biped, q), bias_L(biped, q, qd)), k),
-                "M+h reference": best(
-                    lambda q=q[:k_ref], qd=qd[:k_ref]: (
-                        mass_matrix_L_reference(biped, q),
-                        bias_L_reference(biped, q, qd),
-                    ),
-                    k_ref,
-                    k=k_ref,
-                ),
-            }
-        )
-    return rows
-
-
-if __name__ == "__main__":  # pragma: no cover
-    print(f"{'k':>7} {'M':>8} {'h':>8} {'M+h':>8} {'M+h pin':>9}   [µs per state]")
-    for row in benchmark():
-        print(
-            f"{row['k']:>7} {row['M']:>8.3f} {row['h']:>8.3f} {row['M+h']:>8.3f}"
-            f" {row['M+h reference']:>9.2f}"
-        )

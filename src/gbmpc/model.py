@@ -31,7 +31,10 @@ __all__ = [
     "Biped",
     "ImpactResult",
     "GroundReaction",
+    "StanceModel",
     "MIRROR",
+    "MIRROR_INDEX",
+    "MIRROR_U",
     "MODES",
     "IMPACTS",
     "mirror",
@@ -56,6 +59,8 @@ MIRROR = np.array(
     dtype=float,
 )
 MIRROR.setflags(write=False)
+#: The mirror C as a permutation of the five coordinates: ``C x == x[..., MIRROR_INDEX]``.
+MIRROR_INDEX: tuple[int, ...] = (0, 2, 1, 4, 3)
 
 #: Mirror of the full 6-vector of inputs (swaps l and r in each pair).
 MIRROR_U = np.kron(np.eye(3), np.array([[0.0, 1.0], [1.0, 0.0]]))
@@ -73,9 +78,9 @@ def mirror(x: np.ndarray) -> np.ndarray:
     """Apply the mirror C to q, q̇ or a stacked state (..., 5) or (..., 10)."""
     x = np.asarray(x, dtype=float)
     if x.shape[-1] == 5:
-        return x[..., [0, 2, 1, 4, 3]]
+        return x[..., list(MIRROR_INDEX)]
     if x.shape[-1] == 10:
-        return x[..., [0, 2, 1, 4, 3, 5, 7, 6, 9, 8]]
+        return x[..., [*MIRROR_INDEX, *(5 + i for i in MIRROR_INDEX)]]
     raise ValueError(f"mirror: last axis must have length 5 or 10, got shape {x.shape}")
 
 
@@ -293,8 +298,26 @@ class GroundReaction:
 
 
 @dataclass
-class _ModeModel:
-    """Pinocchio model of one stance mode, with the coordinate map to the paper's q."""
+class StanceModel:
+    """Pinocchio model of one stance mode, with the coordinate map to the paper's q.
+
+    Public per-mode model of :meth:`Biped.stance_model` (Pinocchio's Model/Data split:
+    ``data`` is the biped's own workspace; a caller that keeps state between calls, such as a
+    real-time law or an integrator, takes its own with :meth:`create_data`).
+
+    Attributes
+    ----------
+    model : pinocchio.Model
+        Fixed-base tree rooted at the stance ankle (5 joints), or the floating model (7).
+    data : pinocchio.Data
+        The biped's workspace for ``model``.
+    T, Tinv : ndarray (n, n)
+        ``q_pin = T q`` and its inverse.
+    B, Binv : ndarray (5, 5)
+        Generalised force on q from the 5 active inputs u_I, and its inverse.
+    u_index : ndarray (5,)
+        Indices of u_I in the 6-vector u.
+    """
 
     model: pin.Model
     data: pin.Data
@@ -316,6 +339,14 @@ class _ModeModel:
             self.P_fd = self.Tinv.T @ self.B @ E.T
         else:
             self.P_id = self.P_fd = np.eye(n)
+
+    def create_data(self) -> pin.Data:
+        """A fresh Pinocchio workspace for :attr:`model`."""
+        return self.model.createData()
+
+
+#: Former private name of :class:`StanceModel`.
+_ModeModel = StanceModel
 
 
 class Biped:
@@ -367,7 +398,7 @@ class Biped:
         frames[f"knee_{side}"] = (k, pin.SE3.Identity())
         frames[f"ankle_{side}"] = (k, pin.SE3(np.eye(3), np.array([0.0, -p.l_shank, 0.0])))
 
-    def _build_stance(self, mode: str) -> _ModeModel:
+    def _build_stance(self, mode: str) -> StanceModel:
         """Fixed-base tree rooted at the stance ankle (on the ground at y = ankle_height)."""
         p = self.params
         st, sw = _STANCE[mode], _SWING[mode]
@@ -406,7 +437,7 @@ class Biped:
         B = np.zeros((5, 5))
         B[1, 0] = B[2, 1] = B[3, 2] = B[4, 3] = 1.0
         B[:, 4] = -T[0]
-        return _ModeModel(
+        return StanceModel(
             model=model,
             data=model.createData(),
             T=T,
@@ -417,7 +448,7 @@ class Biped:
             frames=frames,
         )
 
-    def _build_floating(self) -> _ModeModel:
+    def _build_floating(self) -> StanceModel:
         """Floating tree rooted at the hip: (x_hip, y_hip, -theta_body, legs)."""
         p = self.params
         model = pin.Model()
@@ -438,7 +469,7 @@ class Biped:
         T[4, 3] = -1.0
         T[5, 2] = 1.0
         T[6, 4] = -1.0
-        return _ModeModel(
+        return StanceModel(
             model=model,
             data=model.createData(),
             T=T,
@@ -622,8 +653,12 @@ class Biped:
         return out
 
     # ------------------------------------------------------------------ dynamics (single)
-    def _mm(self, mode) -> _ModeModel:
+    def stance_model(self, mode) -> StanceModel:
+        """The Pinocchio model of stance mode ``mode`` ("L" or "R") and its map to q."""
         return self._modes[check_mode(mode)]
+
+    def _mm(self, mode) -> StanceModel:
+        return self.stance_model(mode)
 
     def B(self, mode) -> np.ndarray:
         """Input matrix B_I (5, 5): generalised force on q from u_I.
@@ -844,8 +879,9 @@ class Biped:
 
         q = np.atleast_2d(check_vector(q, "q", 5, batch=True))
         if check_mode(mode) == "L":
-            return kernels.mass_matrix_L(self, q)
-        return kernels.mass_matrix_L(self, mirror(q))[:, [0, 2, 1, 4, 3]][:, :, [0, 2, 1, 4, 3]]
+            return kernels.mass_matrix_L(self.params, q)
+        idx = list(MIRROR_INDEX)
+        return kernels.mass_matrix_L(self.params, mirror(q))[:, idx][:, :, idx]
 
     def bias_batch(self, q, qd, mode) -> np.ndarray:
         """h_I(q, q̇) for many states: (k, 5), (k, 5) -> (k, 5). Mode R by the mirror C."""
@@ -856,8 +892,8 @@ class Biped:
         if q.shape != qd.shape:
             raise ValueError(f"q and qd must have the same shape, got {q.shape} and {qd.shape}")
         if check_mode(mode) == "L":
-            return kernels.bias_L(self, q, qd)
-        return mirror(kernels.bias_L(self, mirror(q), mirror(qd)))
+            return kernels.bias_L(self.params, q, qd)
+        return mirror(kernels.bias_L(self.params, mirror(q), mirror(qd)))
 
     def inverse_dynamics_batch(self, q, qd, v, mode) -> np.ndarray:
         """Eq. (5) for many states: (k, 5) each -> u (k, 6), swing-ankle torque 0."""

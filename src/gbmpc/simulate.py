@@ -521,7 +521,7 @@ def _forward_dynamics_fn(biped: Biped, mode: str) -> Callable:
         return biped.forward_dynamics(q, qd, u, mode)
 
     try:
-        mm = biped._modes[mode]
+        mm = biped.stance_model(mode)
         model, data, T, Tinv = mm.model, mm.data, mm.T, mm.Tinv
         TinvT_B = Tinv.T @ mm.B
         idx = np.asarray(mm.u_index)

@@ -28,7 +28,7 @@ generated closed-form batch kernels of ``gbmpc.kernels``), 1e4 random mode-L edg
 * ``mode_invariance``: 14--17 µs per edge with ``samples=64``, 7--8 µs with ``samples=16``
   (the verdict is certified either way; fewer samples only move work to the refinement;
   most of the time goes into locating the local minima for ``min_height``);
-* the verdict alone (``_mode_invariance_ok``, used by the graph build): 4 µs per edge with
+* the verdict alone (``mode_invariance_ok``, used by the graph build): 4 µs per edge with
   ``samples=64``, 1.7 µs with ``samples=16`` (2--3 µs on the candidate sets of
   ``benchmarks/bench_graph.py``, where ~40 % of the candidates fail);
 * ``InterWaypointController.input``: 7 µs per call (``realtime_input``, which validates
@@ -51,10 +51,12 @@ __all__ = [
     "exact_cost",
     "ModeInvariance",
     "mode_invariance",
+    "mode_invariance_ok",
     "swing_height_derivatives",
     "realtime_input",
     "InterWaypointController",
     "check_weight",
+    "as_edges",
     "MEASURED",
 ]
 
@@ -70,8 +72,8 @@ MEASURED: dict[str, float] = {
 
 
 # ---------------------------------------------------------------------------- validation
-def _as_edges(x0, x1, h, positive_h: bool = True):
-    """Validate and broadcast an edge batch.
+def as_edges(x0, x1, h, positive_h: bool = True):
+    """Validate and broadcast an edge batch (x0, x1 (10,) or (k, 10); h scalar or (k,) [s]).
 
     Returns x0 (k, 10), x1 (k, 10), h (k,), and ``batched`` (False for a single edge).
     ``positive_h=False`` leaves the sign of h to the caller (impact edges have h = 0).
@@ -184,7 +186,7 @@ def hermite_coefficients(x0, x1, h) -> np.ndarray:
     ndarray, shape (4, 5) or (k, 4, 5)
         Rows ``a0 = q0`` [rad], ``a1 = qd0`` [rad/s], ``a2`` [rad/s^2], ``a3`` [rad/s^3].
     """
-    x0, x1, h, batched = _as_edges(x0, x1, h)
+    x0, x1, h, batched = as_edges(x0, x1, h)
     return _out(_coeffs(x0, x1, h), batched)
 
 
@@ -218,7 +220,7 @@ def cubic(x0, x1, h, t):
         edge and t (m,), (k, 5) for k edges and scalar t, (k, m, 5) otherwise.
         Units rad, rad/s, rad/s^2.
     """
-    x0, x1, h, batched = _as_edges(x0, x1, h)
+    x0, x1, h, batched = as_edges(x0, x1, h)
     k = h.shape[0]
     try:
         t_arr = np.asarray(t, dtype=float)
@@ -271,7 +273,7 @@ def midpoint_cost(biped: Biped, x0, x1, h, mode, R=None):
     float or ndarray (k,)
         ``J̃*`` per edge (a float for a single edge).
     """
-    x0, x1, h, batched = _as_edges(x0, x1, h)
+    x0, x1, h, batched = as_edges(x0, x1, h)
     R = check_weight(R)
     groups, _ = _mode_groups(mode, h.shape[0])
     A = _coeffs(x0, x1, h)
@@ -322,7 +324,7 @@ def exact_cost(biped: Biped, x0, x1, h, mode, R=None, nodes: int = 8):
     -------
     float or ndarray (k,)
     """
-    x0, x1, h, batched = _as_edges(x0, x1, h)
+    x0, x1, h, batched = as_edges(x0, x1, h)
     R = check_weight(R)
     if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or nodes < 1:
         raise ValueError(f"nodes must be an integer >= 1, got {nodes!r}")
@@ -390,7 +392,7 @@ def swing_height_derivatives(biped: Biped, x0, x1, h, mode, t):
     """
     q, qd, v = cubic(x0, x1, h, t)
     shape = q.shape[:-1]
-    _, _, hh, _ = _as_edges(x0, x1, h)
+    _, _, hh, _ = as_edges(x0, x1, h)
     _, modes = _mode_groups(mode, hh.shape[0])
     if len(shape) == 0:
         is_L = np.asarray(modes[0] == "L")
@@ -546,7 +548,7 @@ def mode_invariance(
     ModeInvariance
         Arrays of shape (k,) (also for a single edge, k = 1).
     """
-    x0, x1, h, _ = _as_edges(x0, x1, h)
+    x0, x1, h, _ = as_edges(x0, x1, h)
     k = h.shape[0]
     _, modes = _mode_groups(mode, k)
     is_L = modes == "L"
@@ -617,7 +619,7 @@ def _check_invariance_args(pre_impact_end, k, samples, touch_tol, max_depth):
     return np.broadcast_to(pre, (k,))
 
 
-def _mode_invariance_ok(
+def mode_invariance_ok(
     biped: Biped,
     x0,
     x1,
@@ -647,12 +649,17 @@ def _mode_invariance_ok(
     ``max_depth`` this needs a clearance within ~1e-13 m of the ground).
     Arguments as in :func:`mode_invariance`.
     """
-    x0, x1, h, _ = _as_edges(x0, x1, h)
+    x0, x1, h, _ = as_edges(x0, x1, h)
     k = h.shape[0]
     _, modes = _mode_groups(mode, k)
     pre = _check_invariance_args(pre_impact_end, k, samples, touch_tol, max_depth)
     A = _coeffs(x0, x1, h)
     return _invariance(biped, A, h, modes == "L", pre, samples, touch_tol, max_depth, False).ok
+
+
+#: Former private names (kept so existing callers keep working).
+_as_edges = as_edges
+_mode_invariance_ok = mode_invariance_ok
 
 
 # Reason codes of the mode-invariance rules (index = code, 0 = ok).
@@ -981,10 +988,10 @@ class InterWaypointController:
         self.biped = biped
         self._stance = {}
         for md in MODES:
-            mm = biped._mm(md)
+            mm = biped.stance_model(md)
             self._stance[md] = (
                 mm.model,
-                mm.model.createData(),
+                mm.create_data(),
                 np.ascontiguousarray(mm.T),
                 np.ascontiguousarray(mm.T.T),
                 np.ascontiguousarray(mm.Binv),

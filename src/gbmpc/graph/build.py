@@ -5,7 +5,7 @@ A candidate ``(i, j, h)`` runs in the source's mode ``I = modes[i]``; it is cons
 post-impact (entered only through its impact edge) and ``modes[j] == I``.  It is kept when
 the cubic is mode-invariant (the certified check of ``gbmpc.transition.mode_invariance``,
 ``pre_impact_end`` when ``j`` is pre-impact; the build uses its verdict-only form
-``_mode_invariance_ok``, same rules and certificate, without the min-height diagnostics,
+``mode_invariance_ok``, same rules and certificate, without the min-height diagnostics,
 ``samples=16`` by default).  Only kept edges get their midpoint and/or exact transition
 cost, the progress (eq. 15) and contact margins from ``Biped.ground_reaction_batch`` on
 ``margin_samples`` equispaced points of the cubic (ends included).  Then the forced edges
@@ -66,7 +66,7 @@ def evaluate_chunk(params, states, modes, kinds, src, dst, h, options, force=Fal
     Pure function of its arguments (used serially and by the workers).
     """
     from gbmpc.cost import progress as pr
-    from gbmpc.transition import _mode_invariance_ok, cubic, exact_cost, midpoint_cost
+    from gbmpc.transition import cubic, exact_cost, midpoint_cost, mode_invariance_ok
 
     biped = _biped(params)
     x0, x1 = states[src], states[dst]
@@ -75,7 +75,7 @@ def evaluate_chunk(params, states, modes, kinds, src, dst, h, options, force=Fal
         keep = np.arange(len(src))
     else:
         pre_end = np.asarray(kinds)[dst] == "pre_impact"
-        ok = _mode_invariance_ok(biped, x0, x1, h, mode, pre_end, samples=options["samples"])
+        ok = mode_invariance_ok(biped, x0, x1, h, mode, pre_end, samples=options["samples"])
         keep = np.flatnonzero(ok)
     out = {k: np.full(len(keep), np.nan) for k in _VALUE_KEYS}
     if not len(keep):
