@@ -65,8 +65,8 @@ VIZ_DELEGATES: frozenset[tuple[str, str]] = frozenset(
     {
         ("gbmpc.gait.result", "Gait.plot"),
         ("gbmpc.graph.io", "Graph.plot"),
-        ("gbmpc.simulate", "Trajectory.plot"),
-        ("gbmpc.simulate", "Trajectory.animate"),
+        ("gbmpc.simulate.result", "Trajectory.plot"),
+        ("gbmpc.simulate.result", "Trajectory.animate"),
         ("gbmpc.scenario", "ScenarioResult.figures"),
     }
 )
