@@ -35,8 +35,8 @@ PKG = SRC / "gbmpc"
 #: ``gbmpc.graph.io``).  The same-layer pairs (cost/constraints) do not import each other today;
 #: they are peers so either may use the other (the cycle test still forbids both directions).
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("kernels", ("gbmpc._kernels_generated", "gbmpc.kernels")),  # take BipedParams, not Biped
-    ("model", ("gbmpc.model",)),
+    ("generated", ("gbmpc._kernels_generated",)),  # sympy output of tools/generate_kernels.py
+    ("model", ("gbmpc.model", "gbmpc.kernels")),  # gbmpc.kernels: re-export of model.kernels
     ("transition", ("gbmpc.transition",)),
     ("cost", ("gbmpc.cost", "gbmpc.constraints")),
     ("gait", ("gbmpc.gait",)),
@@ -73,7 +73,7 @@ VIZ_DELEGATES: frozenset[tuple[str, str]] = frozenset(
 
 #: Private modules owned by one public module (importer, private module).
 PRIVATE_MODULES: frozenset[tuple[str, str]] = frozenset(
-    {("gbmpc.kernels", "gbmpc._kernels_generated")}
+    {("gbmpc.model.kernels", "gbmpc._kernels_generated")}
 )
 
 

@@ -1,6 +1,7 @@
 """The public import paths that existed before the module splits keep working.
 
-``gbmpc.transition``, ``gbmpc.simulate`` and ``gbmpc.baselines.nmpc`` became packages; every
+``gbmpc.model``, ``gbmpc.transition``, ``gbmpc.simulate`` and ``gbmpc.baselines.nmpc`` became
+packages (and ``gbmpc.kernels`` a re-export of ``gbmpc.model.kernels``); every
 name listed here was importable from the old module and must stay importable from the same path
 (other code, the README and users import them).
 """
@@ -12,6 +13,28 @@ import importlib
 import pytest
 
 OLD_PUBLIC = {
+    "gbmpc.model": [
+        "BipedParams",
+        "Biped",
+        "ImpactResult",
+        "GroundReaction",
+        "MIRROR",
+        "MIRROR_U",
+        "MODES",
+        "IMPACTS",
+        "mirror",
+        "check_mode",
+        "check_impact",
+        "check_vector",
+    ],
+    "gbmpc.kernels": [
+        "PARAM_NAMES",
+        "param_vector",
+        "mass_matrix_L",
+        "bias_L",
+        "mass_matrix_L_reference",
+        "bias_L_reference",
+    ],
     "gbmpc.transition": [
         "hermite_coefficients",
         "cubic",
@@ -56,9 +79,33 @@ def test_old_public_name_still_importable(module, name):
     mod = importlib.import_module(module)
     assert name in mod.__all__, f"{name} missing from {module}.__all__"
     obj = getattr(mod, name)
-    # a function or class keeps a defining module inside the old package
-    owner = getattr(obj, "__module__", module)
-    assert owner == module or owner.startswith(module + "."), (name, owner)
+    # a function or class keeps a defining module inside the old package (gbmpc.kernels is a
+    # re-export of gbmpc.model.kernels)
+    home = "gbmpc.model" if module == "gbmpc.kernels" else module
+    owner = getattr(obj, "__module__", home)
+    assert owner == home or owner.startswith(home + "."), (name, owner)
+
+
+NMPC_PUBLIC = [
+    "NMPCOptions",
+    "Motion",
+    "SymbolicModel",
+    "symbolic_model",
+    "NMPCProblem",
+    "SolveResult",
+    "NMPCController",
+    "load_motion",
+    "stand_motion",
+    "cache_dir",
+]
+
+
+@pytest.mark.parametrize("name", NMPC_PUBLIC)
+def test_old_nmpc_name_still_importable(name):
+    pytest.importorskip("casadi")
+    mod = importlib.import_module("gbmpc.baselines.nmpc")
+    assert name in mod.__all__
+    assert getattr(mod, name).__module__.startswith("gbmpc.baselines.nmpc")
 
 
 def test_function_names_are_not_shadowed_by_submodules():

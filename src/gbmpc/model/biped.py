@@ -1,300 +1,27 @@
-"""The hybrid model of the planar 5-link flat-foot biped (paper Section II, eq. 1, 3, 4).
-
-Conventions are those of ``shared/design/model.md`` and are repeated in the README:
-
-* plane: x forward, y up, gravity along -y, flat ground y = 0;
-* ``q = (theta_body, theta_hip_l, theta_hip_r, theta_knee_l, theta_knee_r)`` [rad];
-  all zeros is standing straight and upright;
-* absolute leg angles from the downward vertical, distal end forward positive:
-  ``phi_thigh_i = theta_hip_i - theta_body``, ``phi_shank_i = phi_thigh_i - theta_knee_i``;
-* ``u = (tau_hip_l, tau_hip_r, tau_knee_l, tau_knee_r, tau_ankle_l, tau_ankle_r)`` [N m];
-  a hip or knee torque acts on its own relative angle, an ankle torque on the dorsiflexion
-  ``alpha_i = -phi_shank_i``; the swing ankle torque has no effect (massless foot);
-* modes ``"L"`` (left foot flat on the ground) and ``"R"``; impacts ``"LR"`` and ``"RL"``.
-
-Pinocchio does all rigid-body work.  In mode I the robot is a fixed-base tree rooted at the
-stance ankle; its joint coordinates are a constant linear map of the paper's coordinates,
-``q_pin = T_I q``, so ``M_I = T_I^T M_pin T_I`` and ``h_I = T_I^T h_pin``.  Impacts use a
-floating-base model rooted at the hip (hip position plus the same five angles).
-"""
+"""The biped: Pinocchio stance and floating models, kinematics, dynamics, impacts, contact."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 
-__all__ = [
-    "BipedParams",
-    "Biped",
-    "ImpactResult",
-    "GroundReaction",
-    "StanceModel",
-    "MIRROR",
-    "MIRROR_INDEX",
-    "MIRROR_U",
-    "MODES",
-    "IMPACTS",
-    "mirror",
-    "check_mode",
-    "check_impact",
-    "check_vector",
-]
-
-Mode = Literal["L", "R"]
-MODES: tuple[str, str] = ("L", "R")
-IMPACTS: dict[str, tuple[str, str]] = {"LR": ("L", "R"), "RL": ("R", "L")}
-
-#: The mirror C of the paper (swaps left and right); C = C^T = C^-1.
-MIRROR = np.array(
-    [
-        [1, 0, 0, 0, 0],
-        [0, 0, 1, 0, 0],
-        [0, 1, 0, 0, 0],
-        [0, 0, 0, 0, 1],
-        [0, 0, 0, 1, 0],
-    ],
-    dtype=float,
+from gbmpc.model import kernels
+from gbmpc.model.conventions import (
+    _ANKLE,
+    _STANCE,
+    _SWING,
+    IMPACTS,
+    MIRROR_INDEX,
+    MODES,
+    mirror,
 )
-MIRROR.setflags(write=False)
-#: The mirror C as a permutation of the five coordinates: ``C x == x[..., MIRROR_INDEX]``.
-MIRROR_INDEX: tuple[int, ...] = (0, 2, 1, 4, 3)
+from gbmpc.model.params import BipedParams
+from gbmpc.model.results import GroundReaction, ImpactResult
+from gbmpc.model.validation import check_impact, check_mode, check_vector
 
-#: Mirror of the full 6-vector of inputs (swaps l and r in each pair).
-MIRROR_U = np.kron(np.eye(3), np.array([[0.0, 1.0], [1.0, 0.0]]))
-MIRROR_U.setflags(write=False)
-
-# Index of each actuator in u.
-_HIP = {"l": 0, "r": 1}
-_KNEE = {"l": 2, "r": 3}
-_ANKLE = {"l": 4, "r": 5}
-_STANCE = {"L": "l", "R": "r"}
-_SWING = {"L": "r", "R": "l"}
-
-
-def mirror(x: np.ndarray) -> np.ndarray:
-    """Apply the mirror C to q, q̇ or a stacked state (..., 5) or (..., 10)."""
-    x = np.asarray(x, dtype=float)
-    if x.shape[-1] == 5:
-        return x[..., list(MIRROR_INDEX)]
-    if x.shape[-1] == 10:
-        return x[..., [*MIRROR_INDEX, *(5 + i for i in MIRROR_INDEX)]]
-    raise ValueError(f"mirror: last axis must have length 5 or 10, got shape {x.shape}")
-
-
-def check_mode(mode: str, name: str = "mode") -> str:
-    """Return ``mode`` if it is ``"L"`` or ``"R"``, else raise ValueError naming ``name``."""
-    if mode not in MODES:
-        raise ValueError(f"{name} must be 'L' or 'R', got {mode!r}")
-    return mode
-
-
-def check_impact(kind: str, name: str = "kind") -> str:
-    """Return ``kind`` if it is ``"LR"`` or ``"RL"``, else raise ValueError naming ``name``."""
-    if kind not in IMPACTS:
-        raise ValueError(f"{name} must be 'LR' or 'RL', got {kind!r}")
-    return kind
-
-
-def check_vector(x, name: str, n: int | tuple[int, ...], batch: bool = False) -> np.ndarray:
-    """Validate a real vector argument.
-
-    Parameters
-    ----------
-    x : array_like
-        The value.
-    name : str
-        Argument name used in the error message.
-    n : int or tuple of int
-        Allowed length(s) of the last axis.
-    batch : bool
-        If True, accept shape (n,) or (k, n); else only (n,).
-
-    Returns
-    -------
-    numpy.ndarray
-        ``x`` as a float array.
-
-    Raises
-    ------
-    ValueError
-        If the shape is wrong or any entry is not finite.
-    """
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.shape[0] == n:
-        s = float(x @ x)  # NaN or inf if any entry is; a cheap check for the hot path
-        if s == s and s != np.inf:
-            return x
-    sizes = (n,) if isinstance(n, int) else tuple(n)
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real array, got {type(x).__name__}") from exc
-    ok_ndim = a.ndim in ((1, 2) if batch else (1,))
-    if not ok_ndim or a.shape[-1] not in sizes:
-        want = " or ".join(f"({s},)" for s in sizes)
-        if batch:
-            want += " or (k, n)"
-        raise ValueError(f"{name} must have shape {want}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {a}")
-    return a
-
-
-@dataclass(frozen=True)
-class BipedParams:
-    """Physical parameters of the planar biped (Table I and the choices of model.md).
-
-    Every link is a rod whose centre of mass lies on its axis; by default it is uniform
-    (centre of mass at mid-length, inertia ``m l^2 / 12`` about it).
-
-    Parameters
-    ----------
-    m_body, m_thigh, m_shank : float
-        Link masses [kg] (torso, each thigh, each shank). Table I: 20, 10, 10.
-    l_body, l_thigh, l_shank : float
-        Link lengths [m]. Table I: 0.5, 0.4, 0.4.
-    c_body, c_thigh, c_shank : float
-        Centre-of-mass position as a fraction of the link length measured from the proximal
-        joint (torso: from the hip; thigh: from the hip; shank: from the knee), in (0, 1).
-    I_body, I_thigh, I_shank : float or None
-        Rotational inertia about the link's centre of mass [kg m^2]; None = uniform rod.
-    foot_toe, foot_heel : float
-        Distance from the ankle to the toe (forward) and heel (backward) along the sole [m].
-    ankle_height : float
-        Height of the ankle above the sole [m] (model.md: 0, ankle on the sole).
-    gravity : float
-        Gravitational acceleration [m/s^2], acting along -y.
-    """
-
-    m_body: float = 20.0
-    m_thigh: float = 10.0
-    m_shank: float = 10.0
-    l_body: float = 0.5
-    l_thigh: float = 0.4
-    l_shank: float = 0.4
-    c_body: float = 0.5
-    c_thigh: float = 0.5
-    c_shank: float = 0.5
-    I_body: float | None = None
-    I_thigh: float | None = None
-    I_shank: float | None = None
-    foot_toe: float = 0.15
-    foot_heel: float = 0.15
-    ankle_height: float = 0.0
-    gravity: float = 9.81
-
-    def __post_init__(self) -> None:
-        for name in ("m_body", "m_thigh", "m_shank", "l_body", "l_thigh", "l_shank", "gravity"):
-            _require(name, getattr(self, name), lo=0.0, lo_open=True)
-        for name in ("c_body", "c_thigh", "c_shank"):
-            _require(name, getattr(self, name), lo=0.0, hi=1.0, lo_open=True, hi_open=True)
-        for name in ("I_body", "I_thigh", "I_shank"):
-            if getattr(self, name) is not None:
-                _require(name, getattr(self, name), lo=0.0, lo_open=True)
-        for name in ("foot_toe", "foot_heel", "ankle_height"):
-            _require(name, getattr(self, name), lo=0.0)
-        if self.foot_toe + self.foot_heel <= 0.0:
-            raise ValueError("foot_toe + foot_heel must be > 0 (the foot needs a support length)")
-
-    # Derived quantities -------------------------------------------------------------
-    def inertia(self, link: str) -> float:
-        """Rotational inertia about the centre of mass of ``link`` in {body, thigh, shank}."""
-        if link not in ("body", "thigh", "shank"):
-            raise ValueError(f"link must be 'body', 'thigh' or 'shank', got {link!r}")
-        given = getattr(self, f"I_{link}")
-        if given is not None:
-            return float(given)
-        return getattr(self, f"m_{link}") * getattr(self, f"l_{link}") ** 2 / 12.0
-
-    @property
-    def total_mass(self) -> float:
-        """Total mass [kg] (feet are massless)."""
-        return self.m_body + 2.0 * (self.m_thigh + self.m_shank)
-
-    @property
-    def leg_length(self) -> float:
-        """Hip-to-ankle length of a straight leg [m]."""
-        return self.l_thigh + self.l_shank
-
-    def to_dict(self) -> dict:
-        """Parameters as a plain dict (for JSON/TOML)."""
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
-
-
-def _require(name, value, lo=None, hi=None, lo_open=False, hi_open=False) -> None:
-    if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
-    if not np.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    bad = (lo is not None and (v <= lo if lo_open else v < lo)) or (
-        hi is not None and (v >= hi if hi_open else v > hi)
-    )
-    if bad:
-        lb = "-inf" if lo is None else f"{lo:g}"
-        ub = "inf" if hi is None else f"{hi:g}"
-        left = "(" if lo_open or lo is None else "["
-        right = ")" if hi_open or hi is None else "]"
-        rng = f"{left}{lb}, {ub}{right}"
-        raise ValueError(f"{name} must be in {rng}, got {value!r}")
-
-
-@dataclass(frozen=True)
-class ImpactResult:
-    """Outcome of a foot strike (eq. 1, H_LR / H_RL).
-
-    Attributes
-    ----------
-    qd_plus : ndarray (5,)
-        Post-impact joint velocity [rad/s], ``H(q) qd_minus``.
-    impulse : ndarray (2,)
-        Ground impulse on the landing foot (Lambda_x, Lambda_y) [N s].
-    new_mode : str
-        Mode after the impact ("R" after "LR", "L" after "RL").
-    lifting_ankle_velocity : ndarray (2,)
-        Velocity of the old stance ankle just after the impact [m/s]; a physical strike
-        has a positive vertical component (the foot leaves the ground).
-    H : ndarray (5, 5)
-        The impact map, ``qd_plus = H @ qd_minus``.
-    """
-
-    qd_plus: np.ndarray
-    impulse: np.ndarray
-    new_mode: str
-    lifting_ankle_velocity: np.ndarray
-    H: np.ndarray
-
-
-@dataclass(frozen=True)
-class GroundReaction:
-    """Stance-foot contact wrench (beyond the paper: contact the model assumes).
-
-    Attributes
-    ----------
-    force : ndarray (2,)
-        Ground force on the robot (F_x, N) [N].
-    cop : float
-        Centre of pressure along the sole, measured forward from the stance ankle [m].
-    ankle_torque : float
-        Stance ankle torque [N m].
-    """
-
-    force: np.ndarray
-    cop: float
-    ankle_torque: float
-
-    @property
-    def normal(self) -> float:
-        """Normal force N [N]."""
-        return float(self.force[1])
-
-    @property
-    def friction_ratio(self) -> float:
-        """|F_x| / N (inf if N <= 0)."""
-        n = self.force[1]
-        return float(abs(self.force[0]) / n) if n > 0 else float("inf")
+__all__ = ["Biped", "StanceModel"]
 
 
 @dataclass
@@ -371,6 +98,17 @@ class Biped:
         self._modes = {m: self._build_stance(m) for m in MODES}
         self._float = self._build_floating()
         self.total_mass = self.params.total_mass
+        # per mode: (swing-ankle joint, its offset, hip, knee_l, knee_r) for stance_heights
+        self._height_joints = {}
+        for m, mm in self._modes.items():
+            j_sw, M_sw = mm.frames[f"ankle_{_SWING[m]}"]
+            self._height_joints[m] = (
+                j_sw,
+                np.array(M_sw.translation),
+                mm.frames["hip"][0],
+                mm.frames["knee_l"][0],
+                mm.frames["knee_r"][0],
+            )
 
     # ------------------------------------------------------------------ model building
     def _inertia(self, link: str, com_y: float) -> pin.Inertia:
@@ -643,6 +381,27 @@ class Biped:
             return p_r[..., 1] - p_l[..., 1]
         return p_l[..., 1] - p_r[..., 1]
 
+    def stance_heights(self, q, mode, data: pin.Data | None = None) -> np.ndarray:
+        """Heights above the ground [m] of (swing sole, hip, knee_l, knee_r) in ``mode``.
+
+        Pinocchio forward kinematics of the stance model (rooted at the stance ankle, which is
+        ``ankle_height`` above the ground), so the swing sole's height is the swing ankle's
+        height above the stance ankle (the soles are flat).  One state, q (5,) [rad]; shape
+        (4,).  ``data``: a workspace of ``stance_model(mode).create_data()`` (default the
+        biped's own); q is not validated (the simulator's hot path).
+        """
+        mm = self._modes[mode]
+        data = mm.data if data is None else data
+        pin.forwardKinematics(mm.model, data, mm.T @ q)
+        oMi = data.oMi
+        j_sw, p_sw, j_h, j_kl, j_kr = self._height_joints[mode]
+        out = np.empty(4)
+        out[0] = oMi[j_sw].act(p_sw)[1] - self.params.ankle_height
+        out[1] = oMi[j_h].translation[1]
+        out[2] = oMi[j_kl].translation[1]
+        out[3] = oMi[j_kr].translation[1]
+        return out
+
     def world_points(self, q, mode, stance_x: float = 0.0) -> dict[str, np.ndarray]:
         """Positions in the world frame with the stance ankle at (stance_x, ankle_height)."""
         pts = self.points(q)
@@ -875,7 +634,6 @@ class Biped:
     # ------------------------------------------------------------------ dynamics (batched)
     def mass_matrix_batch(self, q, mode) -> np.ndarray:
         """M_I(q) for many postures: q (k, 5) -> (k, 5, 5). Mode R by the mirror C."""
-        from gbmpc import kernels
 
         q = np.atleast_2d(check_vector(q, "q", 5, batch=True))
         if check_mode(mode) == "L":
@@ -885,7 +643,6 @@ class Biped:
 
     def bias_batch(self, q, qd, mode) -> np.ndarray:
         """h_I(q, q̇) for many states: (k, 5), (k, 5) -> (k, 5). Mode R by the mirror C."""
-        from gbmpc import kernels
 
         q = np.atleast_2d(check_vector(q, "q", 5, batch=True))
         qd = np.atleast_2d(check_vector(qd, "qd", 5, batch=True))
