@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable
+from functools import lru_cache
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from gbmpc.model import Biped, check_mode, check_vector
+from gbmpc.model import Biped, BipedParams, check_mode, check_vector
 from gbmpc.simulate.disturbances import Push, apply_push
 from gbmpc.simulate.falls import (
     FAIL_BODY,
@@ -102,22 +103,24 @@ def _forward_dynamics_fn(biped: Biped, mode: str) -> Callable:
         return public
 
 
-def _geometry(p, q: np.ndarray, mode: str) -> np.ndarray:
+@lru_cache(maxsize=8)
+def _biped_of(params: BipedParams) -> Biped:
+    return Biped(params)
+
+
+def _geometry(biped, q: np.ndarray, mode: str, data=None) -> np.ndarray:
     """(swing sole height, hip height, knee_l height, knee_r height, |θ_body|) above ground.
 
-    Scalar closed form of :meth:`Biped.points` (model.md kinematics); the tests hold it to
-    Biped.points.
+    The heights by Pinocchio (:meth:`Biped.stance_heights`, forward kinematics of the stance
+    model); ``biped`` is a Biped or its BipedParams, ``q`` the first 5 entries of a state,
+    ``data`` an optional Pinocchio workspace of the stance model.  The tests hold it to an
+    independent closed form.
     """
-    tb = q[0]
-    pt_l, pt_r = q[1] - tb, q[2] - tb
-    ps_l, ps_r = pt_l - q[3], pt_r - q[4]
-    kl = -p.l_thigh * math.cos(pt_l)
-    kr = -p.l_thigh * math.cos(pt_r)
-    al = kl - p.l_shank * math.cos(ps_l)
-    ar = kr - p.l_shank * math.cos(ps_r)
-    st, sw = (al, ar) if mode == "L" else (ar, al)
-    h0 = p.ankle_height
-    return np.array([sw - st, h0 - st, kl - st + h0, kr - st + h0, abs(tb)])
+    b = biped if isinstance(biped, Biped) else _biped_of(biped)
+    out = np.empty(5)
+    out[:4] = b.stance_heights(q[:5], mode, data)
+    out[4] = abs(q[0])
+    return out
 
 
 def _effective(u: np.ndarray, mode: str) -> np.ndarray:
@@ -155,7 +158,7 @@ class _Segment:
     def geometry(self, t, y) -> np.ndarray:
         key = (t, y.tobytes())
         if key != self._gkey:
-            self._g = _geometry(self.biped.params, y, self.mode)
+            self._g = _geometry(self.biped, y, self.mode, self.sim._kin_data[self.mode])
             self._gkey = key
         return self._g
 
@@ -211,6 +214,8 @@ class _Segment:
 class _Sim:
     def __init__(self, biped, ctl, fall, profile, events_on, lift_clearance, method, rtol, atol):
         self.biped = biped
+        # own Pinocchio workspaces for the geometry (Model/Data: the biped's data is untouched)
+        self._kin_data = {m: biped.stance_model(m).create_data() for m in ("L", "R")}
         self.ctl = ctl
         self.fall = fall
         self.physical = profile == "physical"
@@ -258,7 +263,7 @@ class _Sim:
         fc = self.fall
         if fc is None:
             return None
-        sw_h, hip_y, knee_l, knee_r, body = _geometry(self.biped.params, x, mode)
+        sw_h, hip_y, knee_l, knee_r, body = _geometry(self.biped, x, mode, self._kin_data[mode])
         if fc.hip_min is not None and hip_y < fc.hip_min:
             return FAIL_HIP, f"hip at {hip_y:.4g} m < hip_min = {fc.hip_min:g} m"
         if fc.body_max is not None and body > fc.body_max:
