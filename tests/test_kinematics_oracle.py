@@ -90,3 +90,110 @@ def test_simulator_geometry_is_the_pinocchio_one():
             np.testing.assert_allclose(
                 g[:4], closed_form_heights(BIPED.params, x, mode), rtol=0, atol=1e-12
             )
+
+
+# ---------------------------------------------------------------------- floating model, energy
+def closed_form_links(p: BipedParams, q):
+    """Hip-relative (mass, inertia, CoM position (2,), angle) of the 5 links, by hand.
+
+    Angles are counter-clockwise (the sign of the angular velocity).  The torso points up from
+    the hip at theta_body forward of the vertical; each leg link hangs at its absolute angle phi
+    from the downward vertical, the point at distance s along it is at s (sin phi, -cos phi).
+    """
+
+    def e(phi):
+        return np.array([math.sin(phi), -math.cos(phi)])
+
+    tb = q[0]
+    # the torso leans forward (clockwise) by theta_body: its angle counter-clockwise is -theta_body
+    out = [
+        (
+            p.m_body,
+            p.inertia("body"),
+            p.c_body * p.l_body * np.array([math.sin(tb), math.cos(tb)]),
+            -tb,
+        )
+    ]
+    for ih, ik in ((1, 3), (2, 4)):
+        pt = q[ih] - tb
+        ps = pt - q[ik]
+        knee = p.l_thigh * e(pt)
+        out.append((p.m_thigh, p.inertia("thigh"), p.c_thigh * p.l_thigh * e(pt), pt))
+        out.append((p.m_shank, p.inertia("shank"), knee + p.c_shank * p.l_shank * e(ps), ps))
+    return out
+
+
+def closed_form_ankles(p: BipedParams, q):
+    tb = q[0]
+    res = []
+    for ih, ik in ((1, 3), (2, 4)):
+        pt = q[ih] - tb
+        ps = pt - q[ik]
+        res.append(
+            np.array(
+                [
+                    p.l_thigh * math.sin(pt) + p.l_shank * math.sin(ps),
+                    -p.l_thigh * math.cos(pt) - p.l_shank * math.cos(ps),
+                ]
+            )
+        )
+    return res
+
+
+def _fd_jacobian(f, q, eps=1e-6):
+    cols = []
+    for i in range(5):
+        d = np.zeros(5)
+        d[i] = eps
+        cols.append((f(q + d) - f(q - d)) / (2 * eps))
+    return np.stack(cols, axis=-1)
+
+
+@pytest.mark.parametrize("biped", [BIPED, ODD], ids=["table1", "odd"])
+def test_floating_ankle_jacobian_against_finite_differences(biped):
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        q = rng.uniform(-1.5, 1.5, 5)
+        for k, side in enumerate("lr"):
+            E = biped._floating_ankle_jacobian(q, side)
+            J = _fd_jacobian(lambda x, k=k: closed_form_ankles(biped.params, x)[k], q)
+            np.testing.assert_allclose(E[:, :5], J, atol=1e-8)
+            np.testing.assert_array_equal(E[:, 5:], np.eye(2))  # world = hip + relative
+
+
+@pytest.mark.parametrize("biped", [BIPED, ODD], ids=["table1", "odd"])
+def test_potential_energy_against_the_link_sum(biped):
+    p = biped.params
+    rng = np.random.default_rng(6)
+    for _ in range(10):
+        q = rng.uniform(-1.5, 1.5, 5)
+        for mode in "LR":
+            stance = closed_form_ankles(p, q)[0 if mode == "L" else 1]
+            y = sum(
+                m * (c[1] - stance[1] + p.ankle_height) for m, _, c, _ in closed_form_links(p, q)
+            )
+            assert biped.potential_energy(q, mode) == pytest.approx(p.gravity * y, rel=1e-12)
+
+
+@pytest.mark.parametrize("biped", [BIPED, ODD], ids=["table1", "odd"])
+def test_angular_momentum_against_the_link_sum(biped):
+    """L_p = Σ m_i (c_i - p) × v_i + I_i ω_i, velocities by finite differences of the positions."""
+    p = biped.params
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        q, qd = rng.uniform(-1.2, 1.2, 5), rng.normal(0.0, 2.0, 5)
+        v_hip = rng.normal(0.0, 1.0, 2)
+        point = rng.normal(0.0, 0.5, 2)
+        qe = np.concatenate([qd, v_hip])
+        eps = 1e-6
+        plus = closed_form_links(p, q + eps * qd)
+        minus = closed_form_links(p, q - eps * qd)
+        L = 0.0
+        for (m, inertia, c, _), (_, _, cp, ap), (_, _, cm, am) in zip(
+            closed_form_links(p, q), plus, minus, strict=True
+        ):
+            v = v_hip + (cp - cm) / (2 * eps)
+            w = (ap - am) / (2 * eps)
+            r = c - point
+            L += m * (r[0] * v[1] - r[1] * v[0]) + inertia * w
+        assert biped.angular_momentum(q, qe, point) == pytest.approx(L, rel=1e-7, abs=1e-8)

@@ -503,8 +503,8 @@ class Biped:
     def potential_energy(self, q, mode) -> float:
         """Potential energy [J] with the stance ankle at height ``ankle_height``."""
         q = check_vector(q, "q", 5)
-        y = self.params.ankle_height + self.com_position(q)[1] - self.stance_ankle(q, mode)[1]
-        return self.total_mass * self.params.gravity * float(y)
+        mm = self._mm(mode)  # rooted at the stance ankle, ankle_height above the ground
+        return float(pin.computePotentialEnergy(mm.model, mm.data, mm.T @ q))
 
     def total_energy(self, q, qd, mode) -> float:
         """Kinetic plus potential energy [J]."""
@@ -533,8 +533,7 @@ class Biped:
         """Floating-base velocity (q̇, ẋ_hip, ẏ_hip) (7,) with the stance ankle fixed."""
         q = check_vector(q, "q", 5)
         qd = check_vector(qd, "qd", 5)
-        J_l, J_r = self.ankle_jacobians(q)
-        J = J_l if check_mode(mode) == "L" else J_r
+        J = self._floating_ankle_jacobian(q, _STANCE[check_mode(mode)])[:, :5]
         return np.concatenate([qd, -J @ qd])
 
     def floating_mass_matrix(self, q) -> np.ndarray:
@@ -547,10 +546,22 @@ class Biped:
         return fm.T.T @ D @ fm.T
 
     def _floating_ankle_jacobian(self, q, side: str) -> np.ndarray:
-        """E(q) (2, 7): Jacobian of the world ankle position in (q, x_hip, y_hip)."""
-        J_l, J_r = self.ankle_jacobians(q)
-        J = J_l if side == "l" else J_r
-        return np.hstack([J, np.eye(2)])
+        """E(q) (2, 7): Jacobian of the world ankle position in (q, x_hip, y_hip).
+
+        Pinocchio's frame Jacobian of the ankle on the floating model (world-aligned), mapped
+        to the paper's coordinates by ``v_pin = T v``.
+        """
+        fm = self._float
+        j, M = fm.frames[f"ankle_{side}"]
+        qe = fm.T @ np.concatenate([q, [0.0, 0.0]])
+        data = fm.data
+        pin.computeJointJacobians(fm.model, data, qe)
+        pin.updateFramePlacements(fm.model, data)
+        # the ankle point's Jacobian: joint Jacobian shifted to the point (world-aligned axes)
+        J6 = pin.getJointJacobian(fm.model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        r = data.oMi[j].rotation @ M.translation  # joint origin -> ankle, world axes
+        Jp = J6[:3] + np.cross(J6[3:].T, r).T  # v_p = v_o + ω × r
+        return Jp[:2] @ fm.T
 
     def impact(self, q, qd_minus, kind) -> ImpactResult:
         """Rigid, perfectly inelastic strike of the swing foot (H_LR or H_RL).
@@ -617,19 +628,11 @@ class Biped:
         qe = check_vector(qe, "qe", 7)
         qp = fm.T @ np.concatenate([q, [0.0, 0.0]])
         vp = fm.T @ qe
-        pin.forwardKinematics(fm.model, fm.data, qp, vp)
-        total = 0.0
-        for jid in range(1, fm.model.njoints):
-            oMi = fm.data.oMi[jid]
-            inertia = fm.model.inertias[jid]
-            v_local = fm.data.v[jid]
-            h_local = inertia * v_local  # spatial momentum in the joint frame
-            h_world = oMi.act(h_local)  # about the world origin
-            # Shift the moment to the point: L_p = L_o - p x f
-            f = h_world.linear
-            L = h_world.angular[2] - (point[0] * f[1] - point[1] * f[0])
-            total += L
-        return float(total)
+        hg = pin.computeCentroidalMomentum(fm.model, fm.data, qp, vp)  # about the CoM
+        c = fm.data.com[0]
+        f = hg.linear  # m v_com
+        # L_p = L_com + (c - p) × m v_com
+        return float(hg.angular[2] + (c[0] - point[0]) * f[1] - (c[1] - point[1]) * f[0])
 
     # ------------------------------------------------------------------ dynamics (batched)
     def mass_matrix_batch(self, q, mode) -> np.ndarray:
