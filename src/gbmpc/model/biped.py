@@ -556,7 +556,6 @@ class Biped:
         qe = fm.T @ np.concatenate([q, [0.0, 0.0]])
         data = fm.data
         pin.computeJointJacobians(fm.model, data, qe)
-        pin.updateFramePlacements(fm.model, data)
         # the ankle point's Jacobian: joint Jacobian shifted to the point (world-aligned axes)
         J6 = pin.getJointJacobian(fm.model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         r = data.oMi[j].rotation @ M.translation  # joint origin -> ankle, world axes

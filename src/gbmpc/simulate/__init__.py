@@ -52,8 +52,6 @@ first).
 """
 
 from gbmpc.simulate.disturbances import Push, apply_push, push_jacobian
-from gbmpc.simulate.engine import _forward_dynamics_fn as _forward_dynamics_fn
-from gbmpc.simulate.engine import _geometry as _geometry
 from gbmpc.simulate.engine import simulate
 from gbmpc.simulate.falls import (
     FAIL_BODY,
@@ -70,6 +68,8 @@ from gbmpc.simulate.falls import (
     FallCriteria,
 )
 from gbmpc.simulate.result import ImpactEvent, PushEvent, Sample, Trajectory
+from gbmpc.simulate.segment import _forward_dynamics_fn as _forward_dynamics_fn
+from gbmpc.simulate.segment import _geometry as _geometry
 
 __all__ = [
     "FallCriteria",
