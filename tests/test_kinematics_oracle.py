@@ -197,3 +197,29 @@ def test_angular_momentum_against_the_link_sum(biped):
             r = c - point
             L += m * (r[0] * v[1] - r[1] * v[0]) + inertia * w
         assert biped.angular_momentum(q, qe, point) == pytest.approx(L, rel=1e-7, abs=1e-8)
+
+
+# ---------------------------------------------------------------------- vectorised kinematics
+@pytest.mark.parametrize("biped", [BIPED, ODD], ids=["table1", "odd"])
+def test_vectorised_com_and_ankles_match_pinocchio(biped):
+    """gbmpc.model.kinematics on a (k, 5) batch = Pinocchio per state (centerOfMass,
+    jacobianCenterOfMass, the ankle Jacobian of the floating model), hip-relative."""
+    import pinocchio as pin
+
+    fm = biped._float  # floating model rooted at the hip: world = hip-relative at hip (0, 0)
+    q = np.random.default_rng(12).uniform(-1.5, 1.5, (40, 5))
+    com, Jcom = biped.com_position(q), biped.com_jacobian(q)
+    (p_l, p_r), (J_l, J_r) = biped.ankle_positions(q), biped.ankle_jacobians(q)
+    data = fm.model.createData()
+    for i, qi in enumerate(q):
+        qe = fm.T @ np.concatenate([qi, [0.0, 0.0]])
+        c = pin.centerOfMass(fm.model, data, qe)
+        Jc = pin.jacobianCenterOfMass(fm.model, data, qe)[:2] @ fm.T  # v_pin = T v
+        np.testing.assert_allclose(com[i], c[:2], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(Jcom[i], Jc[:, :5], rtol=0, atol=1e-12)
+        for side, pos, J in (("l", p_l, J_l), ("r", p_r, J_r)):
+            j, M = fm.frames[f"ankle_{side}"]
+            pin.forwardKinematics(fm.model, data, qe)
+            np.testing.assert_allclose(pos[i], (data.oMi[j] * M).translation[:2], atol=1e-12)
+            E = biped._floating_ankle_jacobian(qi, side)
+            np.testing.assert_allclose(J[i], E[:, :5], rtol=0, atol=1e-12)
