@@ -1,7 +1,7 @@
 """Benchmark of the batched generated kernels against the Pinocchio loop (mode L).
 
-Moved here from ``gbmpc.kernels.benchmark`` so that the kernel module stays below
-:mod:`gbmpc.model` (it no longer builds a ``Biped``).  Prints µs per state, best of
+Moved here from ``gbmpc.kernels.benchmark`` so that the kernel module never builds a
+``Biped`` (it takes the parameters).  Prints µs per state, best of
 ``--repeat``; with ``--out`` also writes the rows as JSON (atomically).
 
 Run: ``.venv/bin/python benchmarks/bench_kernels.py [--out benchmarks/results/kernels.json]``
