@@ -21,6 +21,8 @@ from gbmpc.model.conventions import _STANCE
 from gbmpc.model.params import BipedParams
 
 __all__ = [
+    "LINK_MAP",
+    "link_lengths",
     "link_angles",
     "points",
     "ankle_positions",
@@ -29,6 +31,24 @@ __all__ = [
     "com_jacobian",
     "com_acceleration",
 ]
+
+
+#: The leg-link angles (phi_thigh_l, phi_shank_l, phi_thigh_r, phi_shank_r) [rad] as a linear
+#: map of q: ``phi = q @ LINK_MAP.T`` (used where the angles of a cubic are needed as cubics).
+LINK_MAP = np.array(
+    [
+        [-1.0, 1.0, 0.0, 0.0, 0.0],
+        [-1.0, 1.0, 0.0, -1.0, 0.0],
+        [-1.0, 0.0, 1.0, 0.0, 0.0],
+        [-1.0, 0.0, 1.0, 0.0, -1.0],
+    ]
+)
+LINK_MAP.setflags(write=False)
+
+
+def link_lengths(p: BipedParams) -> np.ndarray:
+    """Lengths [m] of the links of :data:`LINK_MAP`: (l_thigh, l_shank, l_thigh, l_shank)."""
+    return np.array([p.l_thigh, p.l_shank, p.l_thigh, p.l_shank])
 
 
 def link_angles(q: np.ndarray):

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gbmpc.model import Biped
+from gbmpc.model.kinematics import LINK_MAP, link_lengths
 from gbmpc.transition.edges import _mode_groups, as_edges
 from gbmpc.transition.hermite import _coeffs, cubic
 
@@ -14,19 +15,11 @@ __all__ = ["ModeInvariance", "mode_invariance", "mode_invariance_ok", "swing_hei
 
 
 # Link angles as linear maps of q: phi_thigh_l, phi_shank_l, phi_thigh_r, phi_shank_r.
-_LINKS = np.array(
-    [
-        [-1.0, 1.0, 0.0, 0.0, 0.0],
-        [-1.0, 1.0, 0.0, -1.0, 0.0],
-        [-1.0, 0.0, 1.0, 0.0, 0.0],
-        [-1.0, 0.0, 1.0, 0.0, -1.0],
-    ]
-)
+_LINKS = LINK_MAP
 
 
 def _link_lengths(biped: Biped) -> np.ndarray:
-    p = biped.params
-    return np.array([p.l_thigh, p.l_shank, p.l_thigh, p.l_shank])
+    return link_lengths(biped.params)
 
 
 def _height_derivs(biped, q, qd, v, is_L):
