@@ -25,10 +25,12 @@ A package, one concept per module, every name re-exported here:
 * :mod:`~gbmpc.model.params` -- :class:`BipedParams` (Table I);
 * :mod:`~gbmpc.model.results` -- :class:`ImpactResult`, :class:`GroundReaction`;
 * :mod:`~gbmpc.model.biped` -- :class:`Biped` and its per-mode :class:`StanceModel`;
+* :mod:`~gbmpc.model.kinematics` -- vectorised closed-form kinematics (points, ankles, CoM) on
+  (k, 5) batches, held to Pinocchio by the tests;
 * :mod:`~gbmpc.model.kernels` -- the batched generated M_L, h_L (taking parameters).
 """
 
-from gbmpc.model import kernels
+from gbmpc.model import kernels, kinematics
 from gbmpc.model.biped import Biped, StanceModel
 from gbmpc.model.conventions import IMPACTS, MIRROR, MIRROR_INDEX, MIRROR_U, MODES, Mode, mirror
 from gbmpc.model.params import BipedParams
@@ -53,4 +55,5 @@ __all__ = [
     "check_vector",
     "check_real",
     "kernels",
+    "kinematics",
 ]
