@@ -1,300 +1,50 @@
-"""The hybrid model of the planar 5-link flat-foot biped (paper Section II, eq. 1, 3, 4).
-
-Conventions are those of ``shared/design/model.md`` and are repeated in the README:
-
-* plane: x forward, y up, gravity along -y, flat ground y = 0;
-* ``q = (theta_body, theta_hip_l, theta_hip_r, theta_knee_l, theta_knee_r)`` [rad];
-  all zeros is standing straight and upright;
-* absolute leg angles from the downward vertical, distal end forward positive:
-  ``phi_thigh_i = theta_hip_i - theta_body``, ``phi_shank_i = phi_thigh_i - theta_knee_i``;
-* ``u = (tau_hip_l, tau_hip_r, tau_knee_l, tau_knee_r, tau_ankle_l, tau_ankle_r)`` [N m];
-  a hip or knee torque acts on its own relative angle, an ankle torque on the dorsiflexion
-  ``alpha_i = -phi_shank_i``; the swing ankle torque has no effect (massless foot);
-* modes ``"L"`` (left foot flat on the ground) and ``"R"``; impacts ``"LR"`` and ``"RL"``.
-
-Pinocchio does all rigid-body work.  In mode I the robot is a fixed-base tree rooted at the
-stance ankle; its joint coordinates are a constant linear map of the paper's coordinates,
-``q_pin = T_I q``, so ``M_I = T_I^T M_pin T_I`` and ``h_I = T_I^T h_pin``.  Impacts use a
-floating-base model rooted at the hip (hip position plus the same five angles).
-"""
+"""The biped: Pinocchio stance and floating models, kinematics, dynamics, impacts, contact."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 
-__all__ = [
-    "BipedParams",
-    "Biped",
-    "ImpactResult",
-    "GroundReaction",
-    "MIRROR",
-    "MODES",
-    "IMPACTS",
-    "mirror",
-    "check_mode",
-    "check_impact",
-    "check_vector",
-]
-
-Mode = Literal["L", "R"]
-MODES: tuple[str, str] = ("L", "R")
-IMPACTS: dict[str, tuple[str, str]] = {"LR": ("L", "R"), "RL": ("R", "L")}
-
-#: The mirror C of the paper (swaps left and right); C = C^T = C^-1.
-MIRROR = np.array(
-    [
-        [1, 0, 0, 0, 0],
-        [0, 0, 1, 0, 0],
-        [0, 1, 0, 0, 0],
-        [0, 0, 0, 0, 1],
-        [0, 0, 0, 1, 0],
-    ],
-    dtype=float,
+from gbmpc.model import kernels, kinematics
+from gbmpc.model.conventions import (
+    _ANKLE,
+    _STANCE,
+    _SWING,
+    IMPACTS,
+    MIRROR_INDEX,
+    MODES,
+    mirror,
 )
-MIRROR.setflags(write=False)
+from gbmpc.model.params import BipedParams
+from gbmpc.model.results import GroundReaction, ImpactResult
+from gbmpc.model.validation import check_impact, check_mode, check_vector
 
-#: Mirror of the full 6-vector of inputs (swaps l and r in each pair).
-MIRROR_U = np.kron(np.eye(3), np.array([[0.0, 1.0], [1.0, 0.0]]))
-MIRROR_U.setflags(write=False)
-
-# Index of each actuator in u.
-_HIP = {"l": 0, "r": 1}
-_KNEE = {"l": 2, "r": 3}
-_ANKLE = {"l": 4, "r": 5}
-_STANCE = {"L": "l", "R": "r"}
-_SWING = {"L": "r", "R": "l"}
-
-
-def mirror(x: np.ndarray) -> np.ndarray:
-    """Apply the mirror C to q, q̇ or a stacked state (..., 5) or (..., 10)."""
-    x = np.asarray(x, dtype=float)
-    if x.shape[-1] == 5:
-        return x[..., [0, 2, 1, 4, 3]]
-    if x.shape[-1] == 10:
-        return x[..., [0, 2, 1, 4, 3, 5, 7, 6, 9, 8]]
-    raise ValueError(f"mirror: last axis must have length 5 or 10, got shape {x.shape}")
-
-
-def check_mode(mode: str, name: str = "mode") -> str:
-    """Return ``mode`` if it is ``"L"`` or ``"R"``, else raise ValueError naming ``name``."""
-    if mode not in MODES:
-        raise ValueError(f"{name} must be 'L' or 'R', got {mode!r}")
-    return mode
-
-
-def check_impact(kind: str, name: str = "kind") -> str:
-    """Return ``kind`` if it is ``"LR"`` or ``"RL"``, else raise ValueError naming ``name``."""
-    if kind not in IMPACTS:
-        raise ValueError(f"{name} must be 'LR' or 'RL', got {kind!r}")
-    return kind
-
-
-def check_vector(x, name: str, n: int | tuple[int, ...], batch: bool = False) -> np.ndarray:
-    """Validate a real vector argument.
-
-    Parameters
-    ----------
-    x : array_like
-        The value.
-    name : str
-        Argument name used in the error message.
-    n : int or tuple of int
-        Allowed length(s) of the last axis.
-    batch : bool
-        If True, accept shape (n,) or (k, n); else only (n,).
-
-    Returns
-    -------
-    numpy.ndarray
-        ``x`` as a float array.
-
-    Raises
-    ------
-    ValueError
-        If the shape is wrong or any entry is not finite.
-    """
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.shape[0] == n:
-        s = float(x @ x)  # NaN or inf if any entry is; a cheap check for the hot path
-        if s == s and s != np.inf:
-            return x
-    sizes = (n,) if isinstance(n, int) else tuple(n)
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real array, got {type(x).__name__}") from exc
-    ok_ndim = a.ndim in ((1, 2) if batch else (1,))
-    if not ok_ndim or a.shape[-1] not in sizes:
-        want = " or ".join(f"({s},)" for s in sizes)
-        if batch:
-            want += " or (k, n)"
-        raise ValueError(f"{name} must have shape {want}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {a}")
-    return a
-
-
-@dataclass(frozen=True)
-class BipedParams:
-    """Physical parameters of the planar biped (Table I and the choices of model.md).
-
-    Every link is a rod whose centre of mass lies on its axis; by default it is uniform
-    (centre of mass at mid-length, inertia ``m l^2 / 12`` about it).
-
-    Parameters
-    ----------
-    m_body, m_thigh, m_shank : float
-        Link masses [kg] (torso, each thigh, each shank). Table I: 20, 10, 10.
-    l_body, l_thigh, l_shank : float
-        Link lengths [m]. Table I: 0.5, 0.4, 0.4.
-    c_body, c_thigh, c_shank : float
-        Centre-of-mass position as a fraction of the link length measured from the proximal
-        joint (torso: from the hip; thigh: from the hip; shank: from the knee), in (0, 1).
-    I_body, I_thigh, I_shank : float or None
-        Rotational inertia about the link's centre of mass [kg m^2]; None = uniform rod.
-    foot_toe, foot_heel : float
-        Distance from the ankle to the toe (forward) and heel (backward) along the sole [m].
-    ankle_height : float
-        Height of the ankle above the sole [m] (model.md: 0, ankle on the sole).
-    gravity : float
-        Gravitational acceleration [m/s^2], acting along -y.
-    """
-
-    m_body: float = 20.0
-    m_thigh: float = 10.0
-    m_shank: float = 10.0
-    l_body: float = 0.5
-    l_thigh: float = 0.4
-    l_shank: float = 0.4
-    c_body: float = 0.5
-    c_thigh: float = 0.5
-    c_shank: float = 0.5
-    I_body: float | None = None
-    I_thigh: float | None = None
-    I_shank: float | None = None
-    foot_toe: float = 0.15
-    foot_heel: float = 0.15
-    ankle_height: float = 0.0
-    gravity: float = 9.81
-
-    def __post_init__(self) -> None:
-        for name in ("m_body", "m_thigh", "m_shank", "l_body", "l_thigh", "l_shank", "gravity"):
-            _require(name, getattr(self, name), lo=0.0, lo_open=True)
-        for name in ("c_body", "c_thigh", "c_shank"):
-            _require(name, getattr(self, name), lo=0.0, hi=1.0, lo_open=True, hi_open=True)
-        for name in ("I_body", "I_thigh", "I_shank"):
-            if getattr(self, name) is not None:
-                _require(name, getattr(self, name), lo=0.0, lo_open=True)
-        for name in ("foot_toe", "foot_heel", "ankle_height"):
-            _require(name, getattr(self, name), lo=0.0)
-        if self.foot_toe + self.foot_heel <= 0.0:
-            raise ValueError("foot_toe + foot_heel must be > 0 (the foot needs a support length)")
-
-    # Derived quantities -------------------------------------------------------------
-    def inertia(self, link: str) -> float:
-        """Rotational inertia about the centre of mass of ``link`` in {body, thigh, shank}."""
-        if link not in ("body", "thigh", "shank"):
-            raise ValueError(f"link must be 'body', 'thigh' or 'shank', got {link!r}")
-        given = getattr(self, f"I_{link}")
-        if given is not None:
-            return float(given)
-        return getattr(self, f"m_{link}") * getattr(self, f"l_{link}") ** 2 / 12.0
-
-    @property
-    def total_mass(self) -> float:
-        """Total mass [kg] (feet are massless)."""
-        return self.m_body + 2.0 * (self.m_thigh + self.m_shank)
-
-    @property
-    def leg_length(self) -> float:
-        """Hip-to-ankle length of a straight leg [m]."""
-        return self.l_thigh + self.l_shank
-
-    def to_dict(self) -> dict:
-        """Parameters as a plain dict (for JSON/TOML)."""
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
-
-
-def _require(name, value, lo=None, hi=None, lo_open=False, hi_open=False) -> None:
-    if not isinstance(value, (int, float, np.floating, np.integer)) or isinstance(value, bool):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
-    if not np.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    bad = (lo is not None and (v <= lo if lo_open else v < lo)) or (
-        hi is not None and (v >= hi if hi_open else v > hi)
-    )
-    if bad:
-        lb = "-inf" if lo is None else f"{lo:g}"
-        ub = "inf" if hi is None else f"{hi:g}"
-        left = "(" if lo_open or lo is None else "["
-        right = ")" if hi_open or hi is None else "]"
-        rng = f"{left}{lb}, {ub}{right}"
-        raise ValueError(f"{name} must be in {rng}, got {value!r}")
-
-
-@dataclass(frozen=True)
-class ImpactResult:
-    """Outcome of a foot strike (eq. 1, H_LR / H_RL).
-
-    Attributes
-    ----------
-    qd_plus : ndarray (5,)
-        Post-impact joint velocity [rad/s], ``H(q) qd_minus``.
-    impulse : ndarray (2,)
-        Ground impulse on the landing foot (Lambda_x, Lambda_y) [N s].
-    new_mode : str
-        Mode after the impact ("R" after "LR", "L" after "RL").
-    lifting_ankle_velocity : ndarray (2,)
-        Velocity of the old stance ankle just after the impact [m/s]; a physical strike
-        has a positive vertical component (the foot leaves the ground).
-    H : ndarray (5, 5)
-        The impact map, ``qd_plus = H @ qd_minus``.
-    """
-
-    qd_plus: np.ndarray
-    impulse: np.ndarray
-    new_mode: str
-    lifting_ankle_velocity: np.ndarray
-    H: np.ndarray
-
-
-@dataclass(frozen=True)
-class GroundReaction:
-    """Stance-foot contact wrench (beyond the paper: contact the model assumes).
-
-    Attributes
-    ----------
-    force : ndarray (2,)
-        Ground force on the robot (F_x, N) [N].
-    cop : float
-        Centre of pressure along the sole, measured forward from the stance ankle [m].
-    ankle_torque : float
-        Stance ankle torque [N m].
-    """
-
-    force: np.ndarray
-    cop: float
-    ankle_torque: float
-
-    @property
-    def normal(self) -> float:
-        """Normal force N [N]."""
-        return float(self.force[1])
-
-    @property
-    def friction_ratio(self) -> float:
-        """|F_x| / N (inf if N <= 0)."""
-        n = self.force[1]
-        return float(abs(self.force[0]) / n) if n > 0 else float("inf")
+__all__ = ["Biped", "StanceModel"]
 
 
 @dataclass
-class _ModeModel:
-    """Pinocchio model of one stance mode, with the coordinate map to the paper's q."""
+class StanceModel:
+    """Pinocchio model of one stance mode, with the coordinate map to the paper's q.
+
+    Public per-mode model of :meth:`Biped.stance_model` (Pinocchio's Model/Data split:
+    ``data`` is the biped's own workspace; a caller that keeps state between calls, such as a
+    real-time law or an integrator, takes its own with :meth:`create_data`).
+
+    Attributes
+    ----------
+    model : pinocchio.Model
+        Fixed-base tree rooted at the stance ankle (5 joints), or the floating model (7).
+    data : pinocchio.Data
+        The biped's workspace for ``model``.
+    T, Tinv : ndarray (n, n)
+        ``q_pin = T q`` and its inverse.
+    B, Binv : ndarray (5, 5)
+        Generalised force on q from the 5 active inputs u_I, and its inverse.
+    u_index : ndarray (5,)
+        Indices of u_I in the 6-vector u.
+    """
 
     model: pin.Model
     data: pin.Data
@@ -316,6 +66,14 @@ class _ModeModel:
             self.P_fd = self.Tinv.T @ self.B @ E.T
         else:
             self.P_id = self.P_fd = np.eye(n)
+
+    def create_data(self) -> pin.Data:
+        """A fresh Pinocchio workspace for :attr:`model`."""
+        return self.model.createData()
+
+
+#: Former private name of :class:`StanceModel`.
+_ModeModel = StanceModel
 
 
 class Biped:
@@ -340,6 +98,17 @@ class Biped:
         self._modes = {m: self._build_stance(m) for m in MODES}
         self._float = self._build_floating()
         self.total_mass = self.params.total_mass
+        # per mode: (swing-ankle joint, its offset, hip, knee_l, knee_r) for stance_heights
+        self._height_joints = {}
+        for m, mm in self._modes.items():
+            j_sw, M_sw = mm.frames[f"ankle_{_SWING[m]}"]
+            self._height_joints[m] = (
+                j_sw,
+                np.array(M_sw.translation),
+                mm.frames["hip"][0],
+                mm.frames["knee_l"][0],
+                mm.frames["knee_r"][0],
+            )
 
     # ------------------------------------------------------------------ model building
     def _inertia(self, link: str, com_y: float) -> pin.Inertia:
@@ -367,7 +136,7 @@ class Biped:
         frames[f"knee_{side}"] = (k, pin.SE3.Identity())
         frames[f"ankle_{side}"] = (k, pin.SE3(np.eye(3), np.array([0.0, -p.l_shank, 0.0])))
 
-    def _build_stance(self, mode: str) -> _ModeModel:
+    def _build_stance(self, mode: str) -> StanceModel:
         """Fixed-base tree rooted at the stance ankle (on the ground at y = ankle_height)."""
         p = self.params
         st, sw = _STANCE[mode], _SWING[mode]
@@ -406,7 +175,7 @@ class Biped:
         B = np.zeros((5, 5))
         B[1, 0] = B[2, 1] = B[3, 2] = B[4, 3] = 1.0
         B[:, 4] = -T[0]
-        return _ModeModel(
+        return StanceModel(
             model=model,
             data=model.createData(),
             T=T,
@@ -417,7 +186,7 @@ class Biped:
             frames=frames,
         )
 
-    def _build_floating(self) -> _ModeModel:
+    def _build_floating(self) -> StanceModel:
         """Floating tree rooted at the hip: (x_hip, y_hip, -theta_body, legs)."""
         p = self.params
         model = pin.Model()
@@ -438,7 +207,7 @@ class Biped:
         T[4, 3] = -1.0
         T[5, 2] = 1.0
         T[6, 4] = -1.0
-        return _ModeModel(
+        return StanceModel(
             model=model,
             data=model.createData(),
             T=T,
@@ -450,14 +219,6 @@ class Biped:
         )
 
     # ------------------------------------------------------------------ kinematics
-    def _angles(self, q: np.ndarray):
-        tb = q[..., 0]
-        pt_l = q[..., 1] - tb
-        pt_r = q[..., 2] - tb
-        ps_l = pt_l - q[..., 3]
-        ps_r = pt_r - q[..., 4]
-        return tb, pt_l, pt_r, ps_l, ps_r
-
     def points(self, q) -> dict[str, np.ndarray]:
         """Hip-relative positions [m] of the knees, ankles, toes, heels and torso top.
 
@@ -471,24 +232,7 @@ class Biped:
             Keys ``knee_l, knee_r, ankle_l, ankle_r, toe_l, toe_r, heel_l, heel_r, head``.
             Toes and heels are on the sole of a foot held parallel to the ground.
         """
-        q = check_vector(q, "q", 5, batch=True)
-        p = self.params
-        tb, pt_l, pt_r, ps_l, ps_r = self._angles(q)
-
-        def e(phi):
-            return np.stack([np.sin(phi), -np.cos(phi)], axis=-1)
-
-        out = {}
-        for side, pt, ps in (("l", pt_l, ps_l), ("r", pt_r, ps_r)):
-            knee = p.l_thigh * e(pt)
-            ankle = knee + p.l_shank * e(ps)
-            sole = ankle + np.array([0.0, -p.ankle_height])
-            out[f"knee_{side}"] = knee
-            out[f"ankle_{side}"] = ankle
-            out[f"toe_{side}"] = sole + np.array([p.foot_toe, 0.0])
-            out[f"heel_{side}"] = sole + np.array([-p.foot_heel, 0.0])
-        out["head"] = p.l_body * np.stack([np.sin(tb), np.cos(tb)], axis=-1)
-        return out
+        return kinematics.points(self.params, check_vector(q, "q", 5, batch=True))
 
     def ankle_positions(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Hip-relative ankle positions ``(p_l, p_r)`` [m] of eq. (4), (15).
@@ -501,77 +245,19 @@ class Biped:
         -------
         p_l, p_r : ndarray, shape (2,) or (k, 2)
         """
-        q = check_vector(q, "q", 5, batch=True)
-        p = self.params
-        _, pt_l, pt_r, ps_l, ps_r = self._angles(q)
-        p_l = np.stack(
-            [
-                p.l_thigh * np.sin(pt_l) + p.l_shank * np.sin(ps_l),
-                -p.l_thigh * np.cos(pt_l) - p.l_shank * np.cos(ps_l),
-            ],
-            axis=-1,
-        )
-        p_r = np.stack(
-            [
-                p.l_thigh * np.sin(pt_r) + p.l_shank * np.sin(ps_r),
-                -p.l_thigh * np.cos(pt_r) - p.l_shank * np.cos(ps_r),
-            ],
-            axis=-1,
-        )
-        return p_l, p_r
+        return kinematics.ankle_positions(self.params, check_vector(q, "q", 5, batch=True))
 
     def ankle_jacobians(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Jacobians d p_l / dq, d p_r / dq of the hip-relative ankles, each (2, 5) or (k, 2, 5)."""
-        q = check_vector(q, "q", 5, batch=True)
-        p = self.params
-        _, pt_l, pt_r, ps_l, ps_r = self._angles(q)
-        shape = q.shape[:-1] + (2, 5)
-        out = []
-        for side, pt, ps in (("l", pt_l, ps_l), ("r", pt_r, ps_r)):
-            # d phi_thigh / dq = (-1, hip_i), d phi_shank / dq = (-1, hip_i, -knee_i)
-            ih, ik = (1, 3) if side == "l" else (2, 4)
-            dt = np.stack([p.l_thigh * np.cos(pt), p.l_thigh * np.sin(pt)], axis=-1)
-            ds = np.stack([p.l_shank * np.cos(ps), p.l_shank * np.sin(ps)], axis=-1)
-            J = np.zeros(shape)
-            J[..., :, 0] = -(dt + ds)
-            J[..., :, ih] = dt + ds
-            J[..., :, ik] = -ds
-            out.append(J)
-        return out[0], out[1]
+        return kinematics.ankle_jacobians(self.params, check_vector(q, "q", 5, batch=True))
 
     def com_position(self, q) -> np.ndarray:
         """Hip-relative centre of mass [m], shape (2,) or (k, 2)."""
-        q = check_vector(q, "q", 5, batch=True)
-        p = self.params
-        tb, pt_l, pt_r, ps_l, ps_r = self._angles(q)
-
-        def e(phi):
-            return np.stack([np.sin(phi), -np.cos(phi)], axis=-1)
-
-        acc = p.m_body * p.c_body * p.l_body * np.stack([np.sin(tb), np.cos(tb)], axis=-1)
-        for pt, ps in ((pt_l, ps_l), (pt_r, ps_r)):
-            acc = acc + p.m_thigh * p.c_thigh * p.l_thigh * e(pt)
-            acc = acc + p.m_shank * (p.l_thigh * e(pt) + p.c_shank * p.l_shank * e(ps))
-        return acc / self.total_mass
+        return kinematics.com_position(self.params, check_vector(q, "q", 5, batch=True))
 
     def com_jacobian(self, q) -> np.ndarray:
         """Jacobian of the hip-relative centre of mass, (2, 5) or (k, 2, 5)."""
-        q = check_vector(q, "q", 5, batch=True)
-        p = self.params
-        tb, pt_l, pt_r, ps_l, ps_r = self._angles(q)
-        m = self.total_mass
-        J = np.zeros(q.shape[:-1] + (2, 5))
-        db = p.m_body * p.c_body * p.l_body * np.stack([np.cos(tb), -np.sin(tb)], axis=-1)
-        J[..., :, 0] += db / m
-        for ih, ik, pt, ps in ((1, 3, pt_l, ps_l), (2, 4, pt_r, ps_r)):
-            at = (p.m_thigh * p.c_thigh + p.m_shank) * p.l_thigh / m
-            as_ = p.m_shank * p.c_shank * p.l_shank / m
-            dt = at * np.stack([np.cos(pt), np.sin(pt)], axis=-1)
-            ds = as_ * np.stack([np.cos(ps), np.sin(ps)], axis=-1)
-            J[..., :, 0] -= dt + ds
-            J[..., :, ih] += dt + ds
-            J[..., :, ik] -= ds
-        return J
+        return kinematics.com_jacobian(self.params, check_vector(q, "q", 5, batch=True))
 
     def mode_of(self, q, tol: float = 0.0) -> str | None:
         """Mode rule (4) at one posture: "L" if the left ankle is lower, "R" if higher.
@@ -612,6 +298,27 @@ class Biped:
             return p_r[..., 1] - p_l[..., 1]
         return p_l[..., 1] - p_r[..., 1]
 
+    def stance_heights(self, q, mode, data: pin.Data | None = None) -> np.ndarray:
+        """Heights above the ground [m] of (swing sole, hip, knee_l, knee_r) in ``mode``.
+
+        Pinocchio forward kinematics of the stance model (rooted at the stance ankle, which is
+        ``ankle_height`` above the ground), so the swing sole's height is the swing ankle's
+        height above the stance ankle (the soles are flat).  One state, q (5,) [rad]; shape
+        (4,).  ``data``: a workspace of ``stance_model(mode).create_data()`` (default the
+        biped's own); q is not validated (the simulator's hot path).
+        """
+        mm = self._modes[mode]
+        data = mm.data if data is None else data
+        pin.forwardKinematics(mm.model, data, mm.T @ q)
+        oMi = data.oMi
+        j_sw, p_sw, j_h, j_kl, j_kr = self._height_joints[mode]
+        out = np.empty(4)
+        out[0] = oMi[j_sw].act(p_sw)[1] - self.params.ankle_height
+        out[1] = oMi[j_h].translation[1]
+        out[2] = oMi[j_kl].translation[1]
+        out[3] = oMi[j_kr].translation[1]
+        return out
+
     def world_points(self, q, mode, stance_x: float = 0.0) -> dict[str, np.ndarray]:
         """Positions in the world frame with the stance ankle at (stance_x, ankle_height)."""
         pts = self.points(q)
@@ -622,8 +329,12 @@ class Biped:
         return out
 
     # ------------------------------------------------------------------ dynamics (single)
-    def _mm(self, mode) -> _ModeModel:
+    def stance_model(self, mode) -> StanceModel:
+        """The Pinocchio model of stance mode ``mode`` ("L" or "R") and its map to q."""
         return self._modes[check_mode(mode)]
+
+    def _mm(self, mode) -> StanceModel:
+        return self.stance_model(mode)
 
     def B(self, mode) -> np.ndarray:
         """Input matrix B_I (5, 5): generalised force on q from u_I.
@@ -709,8 +420,8 @@ class Biped:
     def potential_energy(self, q, mode) -> float:
         """Potential energy [J] with the stance ankle at height ``ankle_height``."""
         q = check_vector(q, "q", 5)
-        y = self.params.ankle_height + self.com_position(q)[1] - self.stance_ankle(q, mode)[1]
-        return self.total_mass * self.params.gravity * float(y)
+        mm = self._mm(mode)  # rooted at the stance ankle, ankle_height above the ground
+        return float(pin.computePotentialEnergy(mm.model, mm.data, mm.T @ q))
 
     def total_energy(self, q, qd, mode) -> float:
         """Kinetic plus potential energy [J]."""
@@ -739,8 +450,7 @@ class Biped:
         """Floating-base velocity (q̇, ẋ_hip, ẏ_hip) (7,) with the stance ankle fixed."""
         q = check_vector(q, "q", 5)
         qd = check_vector(qd, "qd", 5)
-        J_l, J_r = self.ankle_jacobians(q)
-        J = J_l if check_mode(mode) == "L" else J_r
+        J = self._floating_ankle_jacobian(q, _STANCE[check_mode(mode)])[:, :5]
         return np.concatenate([qd, -J @ qd])
 
     def floating_mass_matrix(self, q) -> np.ndarray:
@@ -753,10 +463,21 @@ class Biped:
         return fm.T.T @ D @ fm.T
 
     def _floating_ankle_jacobian(self, q, side: str) -> np.ndarray:
-        """E(q) (2, 7): Jacobian of the world ankle position in (q, x_hip, y_hip)."""
-        J_l, J_r = self.ankle_jacobians(q)
-        J = J_l if side == "l" else J_r
-        return np.hstack([J, np.eye(2)])
+        """E(q) (2, 7): Jacobian of the world ankle position in (q, x_hip, y_hip).
+
+        Pinocchio's frame Jacobian of the ankle on the floating model (world-aligned), mapped
+        to the paper's coordinates by ``v_pin = T v``.
+        """
+        fm = self._float
+        j, M = fm.frames[f"ankle_{side}"]
+        qe = fm.T @ np.concatenate([q, [0.0, 0.0]])
+        data = fm.data
+        pin.computeJointJacobians(fm.model, data, qe)
+        # the ankle point's Jacobian: joint Jacobian shifted to the point (world-aligned axes)
+        J6 = pin.getJointJacobian(fm.model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        r = data.oMi[j].rotation @ M.translation  # joint origin -> ankle, world axes
+        Jp = J6[:3] + np.cross(J6[3:].T, r).T  # v_p = v_o + ω × r
+        return Jp[:2] @ fm.T
 
     def impact(self, q, qd_minus, kind) -> ImpactResult:
         """Rigid, perfectly inelastic strike of the swing foot (H_LR or H_RL).
@@ -823,41 +544,32 @@ class Biped:
         qe = check_vector(qe, "qe", 7)
         qp = fm.T @ np.concatenate([q, [0.0, 0.0]])
         vp = fm.T @ qe
-        pin.forwardKinematics(fm.model, fm.data, qp, vp)
-        total = 0.0
-        for jid in range(1, fm.model.njoints):
-            oMi = fm.data.oMi[jid]
-            inertia = fm.model.inertias[jid]
-            v_local = fm.data.v[jid]
-            h_local = inertia * v_local  # spatial momentum in the joint frame
-            h_world = oMi.act(h_local)  # about the world origin
-            # Shift the moment to the point: L_p = L_o - p x f
-            f = h_world.linear
-            L = h_world.angular[2] - (point[0] * f[1] - point[1] * f[0])
-            total += L
-        return float(total)
+        hg = pin.computeCentroidalMomentum(fm.model, fm.data, qp, vp)  # about the CoM
+        c = fm.data.com[0]
+        f = hg.linear  # m v_com
+        # L_p = L_com + (c - p) × m v_com
+        return float(hg.angular[2] + (c[0] - point[0]) * f[1] - (c[1] - point[1]) * f[0])
 
     # ------------------------------------------------------------------ dynamics (batched)
     def mass_matrix_batch(self, q, mode) -> np.ndarray:
         """M_I(q) for many postures: q (k, 5) -> (k, 5, 5). Mode R by the mirror C."""
-        from gbmpc import kernels
 
         q = np.atleast_2d(check_vector(q, "q", 5, batch=True))
         if check_mode(mode) == "L":
-            return kernels.mass_matrix_L(self, q)
-        return kernels.mass_matrix_L(self, mirror(q))[:, [0, 2, 1, 4, 3]][:, :, [0, 2, 1, 4, 3]]
+            return kernels.mass_matrix_L(self.params, q)
+        idx = list(MIRROR_INDEX)
+        return kernels.mass_matrix_L(self.params, mirror(q))[:, idx][:, :, idx]
 
     def bias_batch(self, q, qd, mode) -> np.ndarray:
         """h_I(q, q̇) for many states: (k, 5), (k, 5) -> (k, 5). Mode R by the mirror C."""
-        from gbmpc import kernels
 
         q = np.atleast_2d(check_vector(q, "q", 5, batch=True))
         qd = np.atleast_2d(check_vector(qd, "qd", 5, batch=True))
         if q.shape != qd.shape:
             raise ValueError(f"q and qd must have the same shape, got {q.shape} and {qd.shape}")
         if check_mode(mode) == "L":
-            return kernels.bias_L(self, q, qd)
-        return mirror(kernels.bias_L(self, mirror(q), mirror(qd)))
+            return kernels.bias_L(self.params, q, qd)
+        return mirror(kernels.bias_L(self.params, mirror(q), mirror(qd)))
 
     def inverse_dynamics_batch(self, q, qd, v, mode) -> np.ndarray:
         """Eq. (5) for many states: (k, 5) each -> u (k, 6), swing-ankle torque 0."""
@@ -872,47 +584,12 @@ class Biped:
         u[:, mm.u_index] = gen @ mm.Binv.T
         return u
 
-    def _chain_terms(self, q, qd, qdd):
-        """Angles, rates and accelerations of the four leg links and the torso (batched)."""
-        tb, pt_l, pt_r, ps_l, ps_r = self._angles(q)
-        _, dt_l, dt_r, ds_l, ds_r = self._angles(qd)
-        _, at_l, at_r, as_l, as_r = self._angles(qdd)
-        return (
-            (tb, qd[..., 0], qdd[..., 0]),
-            {
-                "l": ((pt_l, dt_l, at_l), (ps_l, ds_l, as_l)),
-                "r": ((pt_r, dt_r, at_r), (ps_r, ds_r, as_r)),
-            },
-        )
-
-    @staticmethod
-    def _e_acc(phi, dphi, ddphi):
-        """d²/dt² of e(phi) = (sin phi, -cos phi)."""
-        c, s = np.cos(phi), np.sin(phi)
-        return np.stack([c * ddphi - s * dphi**2, s * ddphi + c * dphi**2], axis=-1)
-
     def com_acceleration_batch(self, q, qd, qdd, mode) -> np.ndarray:
         """World acceleration of the centre of mass [m/s^2] with the stance foot fixed, (k, 2)."""
         q = np.atleast_2d(check_vector(q, "q", 5, batch=True))
         qd = np.atleast_2d(check_vector(qd, "qd", 5, batch=True))
         qdd = np.atleast_2d(check_vector(qdd, "qdd", 5, batch=True))
-        p = self.params
-        (tb, db, ab), legs = self._chain_terms(q, qd, qdd)
-        # torso com: c l (sin tb, cos tb) -> acceleration
-        c, s = np.cos(tb), np.sin(tb)
-        acc = (
-            p.m_body
-            * p.c_body
-            * p.l_body
-            * np.stack([c * ab - s * db**2, -s * ab - c * db**2], axis=-1)
-        )
-        ankle_acc = {}
-        for side, (th, sh) in legs.items():
-            et, es = self._e_acc(*th), self._e_acc(*sh)
-            acc = acc + (p.m_thigh * p.c_thigh + p.m_shank) * p.l_thigh * et
-            acc = acc + p.m_shank * p.c_shank * p.l_shank * es
-            ankle_acc[side] = p.l_thigh * et + p.l_shank * es
-        return acc / self.total_mass - ankle_acc[_STANCE[check_mode(mode)]]
+        return kinematics.com_acceleration(self.params, q, qd, qdd, check_mode(mode))
 
     def ground_reaction_batch(self, q, qd, qdd, mode) -> dict[str, np.ndarray]:
         """Batched :meth:`ground_reaction`.

@@ -1,361 +1,25 @@
-"""Inter-waypoint control: the cubic of eq. (10), its costs, mode invariance, real time (III-F).
-
-Between two waypoints ``x0 = (q0, qd0)`` and ``x1 = (q1, qd1)`` (each in R^10, angles [rad],
-rates [rad/s]) and a transition time ``h`` [s] the optimal trajectory of Problem 2 is the cubic
-Hermite spline ``q*(t)`` of eq. (10); its acceleration ``v*(t) = q̈*(t)`` is linear in t.
-
-Costs of an edge (``u`` [N m] is the 6-vector of inputs, ``R`` (6, 6) its weight):
-
-* :func:`midpoint_cost` -- the paper's ``J̃*_v`` (eq. 8/11) in the closed form of model.md:
-  ``ū(t) = B_I^-1 (M_I(q̄) v*(t) + h_I(q̄, q̄̇))`` is linear in t, so
-  ``J̃* = (h/3) (ū0ᵀ R̂ ū0 + ū0ᵀ R̂ ūh + ūhᵀ R̂ ūh)`` with q̄, q̄̇ the midpoint state.
-* :func:`exact_cost` -- ``∫_0^h uᵀ R u dt`` with u from exact inverse dynamics along the cubic,
-  by Gauss--Legendre quadrature.
-
-:func:`mode_invariance` certifies (not just samples) that the swing ankle stays above the stance
-ankle on the open interval, :func:`realtime_input` and :class:`InterWaypointController` are the
-III-F control law.
-
-Batched functions accept one edge (x0, x1 of shape (10,), scalar h) or k edges (shape (k, 10),
-h scalar or (k,)); ``mode`` is ``"L"``/``"R"`` or an array of k modes (edges are grouped by mode
-and each group is evaluated in one batched call; there is no Python loop per edge).
-
-Measured on the development machine (2 shared cores under load ~3.5, numpy 2.4, Pinocchio 4.1,
-generated closed-form batch kernels of ``gbmpc.kernels``), 1e4 random mode-L edges, best of 3:
-
-* ``midpoint_cost``: 1.5 µs per edge;
-* ``exact_cost`` (8 Gauss--Legendre nodes): 15 µs per edge;
-* ``mode_invariance``: 14--17 µs per edge with ``samples=64``, 7--8 µs with ``samples=16``
-  (the verdict is certified either way; fewer samples only move work to the refinement;
-  most of the time goes into locating the local minima for ``min_height``);
-* the verdict alone (``_mode_invariance_ok``, used by the graph build): 4 µs per edge with
-  ``samples=64``, 1.7 µs with ``samples=16`` (2--3 µs on the candidate sets of
-  ``benchmarks/bench_graph.py``, where ~40 % of the candidates fail);
-* ``InterWaypointController.input``: 7 µs per call (``realtime_input``, which validates
-  and rebuilds the cubic each call, ~100 µs).
-"""
+"""The certified mode-invariance check of an edge (the swing ankle stays above the stance ankle)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
-from gbmpc.model import MODES, Biped, check_mode, check_vector
+from gbmpc.model import Biped
+from gbmpc.model.kinematics import LINK_MAP, link_lengths
+from gbmpc.transition.edges import _mode_groups, as_edges
+from gbmpc.transition.hermite import _coeffs, cubic
 
-__all__ = [
-    "hermite_coefficients",
-    "cubic",
-    "midpoint_cost",
-    "exact_cost",
-    "ModeInvariance",
-    "mode_invariance",
-    "swing_height_derivatives",
-    "realtime_input",
-    "InterWaypointController",
-    "check_weight",
-    "MEASURED",
-]
-
-#: Timings of the module docstring [µs per edge, or per call for the controller].
-MEASURED: dict[str, float] = {
-    "midpoint_cost": 1.5,
-    "exact_cost_8_nodes": 15.0,
-    "mode_invariance_64_samples": 17.0,
-    "mode_invariance_16_samples": 8.0,
-    "mode_invariance_verdict_16_samples": 1.7,
-    "InterWaypointController.input": 7.3,
-}
+__all__ = ["ModeInvariance", "mode_invariance", "mode_invariance_ok", "swing_height_derivatives"]
 
 
-# ---------------------------------------------------------------------------- validation
-def _as_edges(x0, x1, h, positive_h: bool = True):
-    """Validate and broadcast an edge batch.
-
-    Returns x0 (k, 10), x1 (k, 10), h (k,), and ``batched`` (False for a single edge).
-    ``positive_h=False`` leaves the sign of h to the caller (impact edges have h = 0).
-    """
-    x0 = check_vector(x0, "x0", 10, batch=True)
-    x1 = check_vector(x1, "x1", 10, batch=True)
-    try:
-        h_arr = np.asarray(h, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"h must be a real scalar or (k,) array, got {type(h).__name__}") from exc
-    if h_arr.ndim > 1:
-        raise ValueError(f"h must be a scalar or have shape (k,), got {h_arr.shape}")
-    if not np.all(np.isfinite(h_arr)):
-        raise ValueError(f"h must be finite, got {h_arr}")
-    if positive_h and np.any(h_arr <= 0.0):
-        raise ValueError(f"h must be > 0 (transition time [s]), got {h_arr}")
-    batched = x0.ndim == 2 or x1.ndim == 2 or h_arr.ndim == 1
-    sizes = {a.shape[0] for a in (x0, x1) if a.ndim == 2}
-    if h_arr.ndim == 1:
-        sizes.add(h_arr.shape[0])
-    if len(sizes) > 1:
-        sizes.discard(1)
-    if len(sizes) > 1:
-        raise ValueError(
-            f"x0, x1 and h have incompatible batch sizes: x0 {x0.shape}, x1 {x1.shape}, "
-            f"h {h_arr.shape}"
-        )
-    k = sizes.pop() if sizes else 1
-    x0 = np.broadcast_to(np.atleast_2d(x0), (k, 10))
-    x1 = np.broadcast_to(np.atleast_2d(x1), (k, 10))
-    h_arr = np.broadcast_to(np.atleast_1d(h_arr), (k,))
-    return x0, x1, h_arr, batched
-
-
-def _mode_groups(mode, k: int):
-    """Split k edges by mode: list of (mode, index array) and the per-edge mode array."""
-    if isinstance(mode, str):
-        check_mode(mode, "mode")
-        return [(mode, np.arange(k))], np.full(k, mode)
-    try:
-        m = np.asarray(mode)
-    except Exception as exc:  # pragma: no cover - defensive
-        raise ValueError(f"mode must be 'L', 'R' or an array of them, got {mode!r}") from exc
-    if m.ndim == 0:
-        return _mode_groups(str(m.item()) if m.dtype.kind in "UO" else m.item(), k)
-    if m.ndim != 1 or m.shape[0] != k:
-        raise ValueError(f"mode must be 'L', 'R' or an array of {k} of them, got shape {m.shape}")
-    m = m.astype(object)
-    bad = ~np.isin(m, np.array(MODES, dtype=object))
-    if np.any(bad):
-        raise ValueError(f"mode entries must be 'L' or 'R', got {m[bad][0]!r}")
-    groups = [(md, np.flatnonzero(m == md)) for md in MODES]
-    return [(md, idx) for md, idx in groups if idx.size], m.astype("<U1")
-
-
-def check_weight(R, name: str = "R") -> np.ndarray:
-    """Validate the input weight R (6, 6): finite, symmetric, positive semi-definite.
-
-    ``None`` gives the identity (model.md default).
-    """
-    if R is None:
-        return np.eye(6)
-    try:
-        R = np.asarray(R, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real (6, 6) array") from exc
-    if R.shape != (6, 6):
-        raise ValueError(f"{name} must have shape (6, 6), got {R.shape}")
-    if not np.all(np.isfinite(R)):
-        raise ValueError(f"{name} must be finite")
-    scale = max(1.0, float(np.max(np.abs(R))))
-    if np.max(np.abs(R - R.T)) > 1e-12 * scale:
-        raise ValueError(f"{name} must be symmetric")
-    if np.min(np.linalg.eigvalsh(R)) < -1e-12 * scale:
-        raise ValueError(f"{name} must be positive semi-definite")
-    return R
-
-
-def _out(values, batched):
-    return values if batched else values[0]
-
-
-# ---------------------------------------------------------------------------- the cubic
-def _coeffs(x0, x1, h):
-    """Power-basis coefficients (k, 4, 5) of q*(t) = a0 + a1 t + a2 t^2 + a3 t^3."""
-    q0, qd0 = x0[:, :5], x0[:, 5:]
-    q1, qd1 = x1[:, :5], x1[:, 5:]
-    hh = h[:, None]
-    dq = q1 - q0
-    a2 = (3.0 * dq - hh * (2.0 * qd0 + qd1)) / hh**2
-    a3 = (-2.0 * dq + hh * (qd0 + qd1)) / hh**3
-    return np.stack([q0, qd0, a2, a3], axis=1)
-
-
-def hermite_coefficients(x0, x1, h) -> np.ndarray:
-    """Coefficients of the cubic Hermite spline of eq. (10).
-
-    ``q*(t) = a0 + a1 t + a2 t^2 + a3 t^3`` with ``q*(0) = q0, q̇*(0) = qd0, q*(h) = q1,
-    q̇*(h) = qd1``; this is the paper's matrix of eq. (10) times ``(1, t, t^2, t^3)``.
-
-    Parameters
-    ----------
-    x0, x1 : array_like, shape (10,) or (k, 10)
-        Start and end states ``(q, q̇)`` [rad, rad/s].
-    h : float or array_like (k,)
-        Transition time [s], > 0.
-
-    Returns
-    -------
-    ndarray, shape (4, 5) or (k, 4, 5)
-        Rows ``a0 = q0`` [rad], ``a1 = qd0`` [rad/s], ``a2`` [rad/s^2], ``a3`` [rad/s^3].
-    """
-    x0, x1, h, batched = _as_edges(x0, x1, h)
-    return _out(_coeffs(x0, x1, h), batched)
-
-
-def _eval(A, t):
-    """Evaluate q, q̇, v of coefficient batch A (k, 4, 5) at t (k, m) -> each (k, m, 5)."""
-    t = t[..., None]
-    a0, a1, a2, a3 = (A[:, i, None, :] for i in range(4))
-    q = a0 + t * (a1 + t * (a2 + t * a3))
-    qd = a1 + t * (2.0 * a2 + 3.0 * t * a3)
-    v = 2.0 * a2 + 6.0 * t * a3
-    return q, qd, v
-
-
-def cubic(x0, x1, h, t):
-    """Evaluate the cubic of eq. (10): posture, rate and acceleration ``v = q̈*``.
-
-    Parameters
-    ----------
-    x0, x1 : array_like, shape (10,) or (k, 10)
-        Start and end states [rad, rad/s].
-    h : float or array_like (k,)
-        Transition time [s], > 0.
-    t : float, array_like (m,) or (k, m)
-        Times since the start of the edge [s]; a 1-D t is shared by all edges, a 2-D t gives
-        per-edge times. Values outside [0, h] extrapolate the polynomial.
-
-    Returns
-    -------
-    q, qd, v : ndarray
-        Shape ``batch + t.shape[-1:] + (5,)``: (5,) for one edge and scalar t, (m, 5) for one
-        edge and t (m,), (k, 5) for k edges and scalar t, (k, m, 5) otherwise.
-        Units rad, rad/s, rad/s^2.
-    """
-    x0, x1, h, batched = _as_edges(x0, x1, h)
-    k = h.shape[0]
-    try:
-        t_arr = np.asarray(t, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"t must be real, got {type(t).__name__}") from exc
-    if not np.all(np.isfinite(t_arr)):
-        raise ValueError(f"t must be finite, got {t_arr}")
-    if t_arr.ndim == 0:
-        tt = np.broadcast_to(t_arr, (k, 1))
-    elif t_arr.ndim == 1:
-        tt = np.broadcast_to(t_arr, (k, t_arr.shape[0]))
-    elif t_arr.ndim == 2 and batched and t_arr.shape[0] == k:
-        tt = t_arr
-    else:
-        raise ValueError(f"t must be a scalar, (m,) or ({k}, m) for this batch, got {t_arr.shape}")
-    q, qd, v = _eval(_coeffs(x0, x1, h), tt)
-    if t_arr.ndim == 0:
-        q, qd, v = q[:, 0], qd[:, 0], v[:, 0]
-    if not batched:
-        q, qd, v = q[0], qd[0], v[0]
-    return q, qd, v
-
-
-# ---------------------------------------------------------------------------- costs
-def midpoint_cost(biped: Biped, x0, x1, h, mode, R=None):
-    """The paper's transition cost ``J̃*_v`` (eq. 8, 11) in closed form [N^2 m^2 s].
-
-    With the state frozen at the midpoint ``q̄ = (q0 + q1)/2``, ``q̄̇ = (qd0 + qd1)/2``,
-    ``ū(t) = B_I^-1 (M_I(q̄) v*(t) + h_I(q̄, q̄̇))`` is linear in t and
-
-    ``J̃* = (h/3) (ū(0)ᵀ R̂ ū(0) + ū(0)ᵀ R̂ ū(h) + ū(h)ᵀ R̂ ū(h))``,
-
-    which equals ``∫_0^h ||v* - Ȳ||^2_R̄ dt`` of eq. (8) exactly (model.md).
-
-    Parameters
-    ----------
-    biped : Biped
-    x0, x1 : array_like, shape (10,) or (k, 10)
-        Start and end states [rad, rad/s].
-    h : float or array_like (k,)
-        Transition time [s], > 0.
-    mode : {"L", "R"} or array_like of k modes
-        Stance mode of each edge.
-    R : array_like (6, 6), optional
-        Input weight on the full u (symmetric PSD); identity by default. R̂ (the weight of
-        u_I) is R without the swing-ankle row and column.
-
-    Returns
-    -------
-    float or ndarray (k,)
-        ``J̃*`` per edge (a float for a single edge).
-    """
-    x0, x1, h, batched = _as_edges(x0, x1, h)
-    R = check_weight(R)
-    groups, _ = _mode_groups(mode, h.shape[0])
-    A = _coeffs(x0, x1, h)
-    v0 = 2.0 * A[:, 2]
-    vh = v0 + 6.0 * h[:, None] * A[:, 3]
-    qbar = 0.5 * (x0[:, :5] + x1[:, :5])
-    qdbar = 0.5 * (x0[:, 5:] + x1[:, 5:])
-    out = np.empty(h.shape[0])
-    for md, idx in groups:
-        M = biped.mass_matrix_batch(qbar[idx], md)
-        hb = biped.bias_batch(qbar[idx], qdbar[idx], md)
-        Binv_T = np.linalg.inv(biped.B(md)).T
-        ui = biped.input_indices(md)
-        Rh = R[np.ix_(ui, ui)]
-        u0 = (np.einsum("kij,kj->ki", M, v0[idx]) + hb) @ Binv_T
-        uh = (np.einsum("kij,kj->ki", M, vh[idx]) + hb) @ Binv_T
-        r0 = u0 @ Rh
-        out[idx] = (
-            h[idx]
-            / 3.0
-            * (np.einsum("ki,ki->k", r0, u0 + uh) + np.einsum("ki,ij,kj->k", uh, Rh, uh))
-        )
-    return _out(out, batched)
-
-
-def exact_cost(biped: Biped, x0, x1, h, mode, R=None, nodes: int = 8):
-    """``∫_0^h uᵀ R u dt`` along the cubic, u by exact inverse dynamics [N^2 m^2 s].
-
-    ``u(t) = inverse_dynamics(q*(t), q̇*(t), v*(t))`` at the cubic's own state (not the
-    frozen midpoint). Gauss--Legendre quadrature with ``nodes`` points on [0, h]; all
-    edges x nodes are evaluated in one batched inverse-dynamics call per mode.
-
-    Parameters
-    ----------
-    biped : Biped
-    x0, x1 : array_like, shape (10,) or (k, 10)
-        Start and end states [rad, rad/s].
-    h : float or array_like (k,)
-        Transition time [s], > 0.
-    mode : {"L", "R"} or array_like of k modes
-    R : array_like (6, 6), optional
-        Input weight (identity by default).
-    nodes : int
-        Number of Gauss--Legendre nodes (>= 1). The integrand is smooth (trigonometric in
-        a cubic); 8 nodes give ~1e-6 relative on typical edges, see the tests.
-
-    Returns
-    -------
-    float or ndarray (k,)
-    """
-    x0, x1, h, batched = _as_edges(x0, x1, h)
-    R = check_weight(R)
-    if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or nodes < 1:
-        raise ValueError(f"nodes must be an integer >= 1, got {nodes!r}")
-    groups, _ = _mode_groups(mode, h.shape[0])
-    xi, w = np.polynomial.legendre.leggauss(int(nodes))
-    t = 0.5 * h[:, None] * (xi[None, :] + 1.0)
-    q, qd, v = _eval(_coeffs(x0, x1, h), t)
-    out = np.empty(h.shape[0])
-    n = int(nodes)
-    for md, idx in groups:
-        u = biped.inverse_dynamics_batch(
-            q[idx].reshape(-1, 5), qd[idx].reshape(-1, 5), v[idx].reshape(-1, 5), md
-        )
-        uRu = np.einsum("ni,ij,nj->n", u, R, u).reshape(idx.size, n)
-        out[idx] = 0.5 * h[idx] * (uRu @ w)
-    return _out(out, batched)
-
-
-# ---------------------------------------------------------------------------- mode invariance
 # Link angles as linear maps of q: phi_thigh_l, phi_shank_l, phi_thigh_r, phi_shank_r.
-_LINKS = np.array(
-    [
-        [-1.0, 1.0, 0.0, 0.0, 0.0],
-        [-1.0, 1.0, 0.0, -1.0, 0.0],
-        [-1.0, 0.0, 1.0, 0.0, 0.0],
-        [-1.0, 0.0, 1.0, 0.0, -1.0],
-    ]
-)
+_LINKS = LINK_MAP
 
 
 def _link_lengths(biped: Biped) -> np.ndarray:
-    p = biped.params
-    return np.array([p.l_thigh, p.l_shank, p.l_thigh, p.l_shank])
+    return link_lengths(biped.params)
 
 
 def _height_derivs(biped, q, qd, v, is_L):
@@ -390,7 +54,7 @@ def swing_height_derivatives(biped: Biped, x0, x1, h, mode, t):
     """
     q, qd, v = cubic(x0, x1, h, t)
     shape = q.shape[:-1]
-    _, _, hh, _ = _as_edges(x0, x1, h)
+    _, _, hh, _ = as_edges(x0, x1, h)
     _, modes = _mode_groups(mode, hh.shape[0])
     if len(shape) == 0:
         is_L = np.asarray(modes[0] == "L")
@@ -546,7 +210,7 @@ def mode_invariance(
     ModeInvariance
         Arrays of shape (k,) (also for a single edge, k = 1).
     """
-    x0, x1, h, _ = _as_edges(x0, x1, h)
+    x0, x1, h, _ = as_edges(x0, x1, h)
     k = h.shape[0]
     _, modes = _mode_groups(mode, k)
     is_L = modes == "L"
@@ -617,7 +281,7 @@ def _check_invariance_args(pre_impact_end, k, samples, touch_tol, max_depth):
     return np.broadcast_to(pre, (k,))
 
 
-def _mode_invariance_ok(
+def mode_invariance_ok(
     biped: Biped,
     x0,
     x1,
@@ -647,7 +311,7 @@ def _mode_invariance_ok(
     ``max_depth`` this needs a clearance within ~1e-13 m of the ground).
     Arguments as in :func:`mode_invariance`.
     """
-    x0, x1, h, _ = _as_edges(x0, x1, h)
+    x0, x1, h, _ = as_edges(x0, x1, h)
     k = h.shape[0]
     _, modes = _mode_groups(mode, k)
     pre = _check_invariance_args(pre_impact_end, k, samples, touch_tol, max_depth)
@@ -916,133 +580,3 @@ def _mask(k, idx):
     m = np.zeros(k, dtype=bool)
     m[idx] = True
     return m
-
-
-# ---------------------------------------------------------------------------- real time
-def realtime_input(biped: Biped, x_start_measured, x_target, h, tau, q, qd, mode) -> np.ndarray:
-    """The III-F control law: u(t) = inverse dynamics of v*(tau) on the measured state.
-
-    ``v*(tau; x(t_k), x_{k+1}, h)`` is the acceleration of the cubic re-anchored at the state
-    measured at the start of the edge; u makes ``q̈ = v*`` exactly at the measured current
-    state ``(q, qd)``.
-
-    Parameters
-    ----------
-    biped : Biped
-    x_start_measured : array_like (10,)
-        State measured at the start of the edge, x(t_k) [rad, rad/s].
-    x_target : array_like (10,)
-        Target waypoint x_{k+1}.
-    h : float
-        Transition time of the edge [s], > 0.
-    tau : float
-        Time since the start of the edge [s] (``t - t_k``).
-    q, qd : array_like (5,)
-        Measured current posture and rate [rad, rad/s].
-    mode : {"L", "R"}
-
-    Returns
-    -------
-    ndarray (6,)
-        Input u [N m], swing-ankle torque 0.
-    """
-    x0 = check_vector(x_start_measured, "x_start_measured", 10)
-    x1 = check_vector(x_target, "x_target", 10)
-    if np.ndim(h) != 0:
-        raise ValueError(f"h must be a scalar, got shape {np.shape(h)}")
-    if np.ndim(tau) != 0 or not np.isfinite(tau):
-        raise ValueError(f"tau must be a finite scalar, got {tau!r}")
-    check_mode(mode, "mode")
-    _, _, v = cubic(x0, x1, h, float(tau))
-    return biped.inverse_dynamics(q, qd, v, mode)
-
-
-class InterWaypointController:
-    """Real-time III-F controller: one cubic evaluation and one RNEA per call.
-
-    ``start_edge`` computes the cubic (re-anchored at the measured state) once per edge;
-    ``input`` then costs one affine evaluation of ``v*`` plus one Pinocchio RNEA on the
-    measured state, with preallocated buffers (the only allocation is Pinocchio's return).
-
-    Parameters
-    ----------
-    biped : Biped
-
-    Notes
-    -----
-    Uses the Pinocchio stance model of ``biped`` (its coordinate map ``q_pin = T q``) with
-    a private ``pinocchio.Data``, so it does not disturb other users of ``biped``. The
-    result equals :func:`realtime_input` (tested at 1e-12).
-    """
-
-    def __init__(self, biped: Biped) -> None:
-        if not isinstance(biped, Biped):
-            raise ValueError(f"biped must be a Biped, got {type(biped).__name__}")
-        self.biped = biped
-        self._stance = {}
-        for md in MODES:
-            mm = biped._mm(md)
-            self._stance[md] = (
-                mm.model,
-                mm.model.createData(),
-                np.ascontiguousarray(mm.T),
-                np.ascontiguousarray(mm.T.T),
-                np.ascontiguousarray(mm.Binv),
-                np.asarray(mm.u_index),
-            )
-        self.mode: str | None = None
-        self.h = 0.0
-        self._c2 = np.zeros(5)  # v*(tau) = c2 + c3 * tau
-        self._c3 = np.zeros(5)
-        self._v = np.zeros(5)
-        self._qp = np.zeros(5)
-        self._qdp = np.zeros(5)
-        self._vp = np.zeros(5)
-        self._gen = np.zeros(5)
-        self._uI = np.zeros(5)
-        self._u = np.zeros(6)
-
-    def start_edge(self, x_measured, x_target, h, mode) -> None:
-        """Begin an edge: fit the cubic from the measured x(t_k) to the target in time h.
-
-        Parameters
-        ----------
-        x_measured, x_target : array_like (10,)
-            Measured state at the edge start and target waypoint [rad, rad/s].
-        h : float
-            Transition time [s], > 0.
-        mode : {"L", "R"}
-        """
-        x0 = check_vector(x_measured, "x_measured", 10)
-        x1 = check_vector(x_target, "x_target", 10)
-        if np.ndim(h) != 0:
-            raise ValueError(f"h must be a scalar, got shape {np.shape(h)}")
-        self.mode = check_mode(mode, "mode")
-        A = hermite_coefficients(x0, x1, h)
-        self.h = float(h)
-        self._c2[:] = 2.0 * A[2]
-        self._c3[:] = 6.0 * A[3]
-
-    def input(self, tau: float, q, qd, out: np.ndarray | None = None) -> np.ndarray:
-        """Input u (6,) [N m] at time ``tau`` [s] into the edge for the measured (q, qd).
-
-        ``q``, ``qd`` must be float arrays of shape (5,) (not validated: hot path).
-        The result is written to ``out`` if given, else to an internal buffer that the
-        next call overwrites (copy it to keep it).
-        """
-        if self.mode is None:
-            raise RuntimeError("start_edge must be called before input")
-        model, data, T, TT, Binv, ui = self._stance[self.mode]
-        v = self._v
-        np.multiply(self._c3, tau, out=v)
-        v += self._c2
-        np.dot(T, q, out=self._qp)
-        np.dot(T, qd, out=self._qdp)
-        np.dot(T, v, out=self._vp)
-        tau_pin = pin.rnea(model, data, self._qp, self._qdp, self._vp)
-        np.dot(TT, tau_pin, out=self._gen)
-        np.dot(Binv, self._gen, out=self._uI)
-        u = self._u if out is None else out
-        u[:] = 0.0
-        u[ui] = self._uI
-        return u
