@@ -42,7 +42,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("gait", ("gbmpc.gait",)),
     ("graph", ("gbmpc.graph",)),
     ("realtime", ("gbmpc.realtime",)),
-    ("controller", ("gbmpc.controller",)),
+    ("controller", ("gbmpc.controller", "gbmpc.policy", "gbmpc.replan")),
     ("plants", ("gbmpc.simulate", "gbmpc.plants", "gbmpc.validate")),
     ("baselines", ("gbmpc.baselines",)),
     ("analysis", ("gbmpc.analysis", "gbmpc.scenario")),

@@ -36,7 +36,7 @@ import numpy as np
 
 from gbmpc.graph import Graph, Subgraph
 from gbmpc.model import Biped
-from gbmpc.transition import _mode_invariance_ok, hermite_coefficients
+from gbmpc.transition import hermite_coefficients, mode_invariance_ok
 
 __all__ = ["PlannerOptions", "Plan", "MeasuredStatePlanner"]
 
@@ -152,7 +152,7 @@ class MeasuredStatePlanner:
         self._mass = biped.total_mass
         self._g = p.gravity
         self._a = p.ankle_height
-        self._ankle = {md: int(biped._mm(md).u_index[4]) for md in ("L", "R")}
+        self._ankle = {md: int(biped.stance_model(md).u_index[4]) for md in ("L", "R")}
         self.calls = 0
 
     def candidates(self, sub: Subgraph, mode: str) -> np.ndarray:
@@ -215,7 +215,7 @@ class MeasuredStatePlanner:
         nodes = np.asarray(nodes, dtype=int)
         x0 = np.broadcast_to(x, (nodes.size, 10))
         pre = g.kinds[nodes] == "pre_impact"
-        return _mode_invariance_ok(
+        return mode_invariance_ok(
             self.biped,
             x0,
             g.states[nodes],

@@ -33,7 +33,7 @@ class _Mode:
     __slots__ = ("model", "data", "T", "P_id", "ankle", "ui")
 
     def __init__(self, biped: Biped, mode: str) -> None:
-        mm = biped._mm(mode)
+        mm = biped.stance_model(mode)
         self.model = mm.model
         self.data = mm.model.createData()
         self.T = np.ascontiguousarray(mm.T)
