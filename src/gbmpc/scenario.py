@@ -21,7 +21,8 @@ import numpy as np
 from gbmpc.controller import GraphController
 from gbmpc.graph import Graph
 from gbmpc.model import Biped
-from gbmpc.simulate import Trajectory, simulate
+from gbmpc.plants import HybridPlant
+from gbmpc.simulate import Trajectory
 
 __all__ = ["PaperScenario", "ScenarioResult", "run_paper_scenario", "SUMMARY_SCHEMA"]
 
@@ -148,6 +149,8 @@ class ScenarioResult:
     wall_time_s: float
     scenario: PaperScenario
     graph: Graph = field(repr=False)
+    plant: str = "hybrid"
+    plant_parameters: dict = field(default_factory=dict, repr=False)
 
     # ------------------------------------------------------------------ metrics
     def phases(self) -> list[dict]:
@@ -180,8 +183,12 @@ class ScenarioResult:
         dec = us[self.decision] if np.any(self.decision) else np.array([np.nan])
         within = us[~self.decision] if np.any(~self.decision) else np.array([np.nan])
         g = self.graph
+        extra = {"plant": self.plant}
+        if self.plant_parameters:
+            extra["plant_parameters"] = self.plant_parameters
         return {
             "schema": SUMMARY_SCHEMA,
+            **extra,
             "scenario": {
                 "sequence": list(self.scenario.sequence),
                 "steps_per_phase": self.scenario.steps_per_phase,
@@ -316,6 +323,7 @@ def run_paper_scenario(
     x0=None,
     pushes=(),
     t_final: float | None = None,
+    plant=None,
 ) -> ScenarioResult:
     """Run the paper's variable-speed scenario in the hybrid simulator.
 
@@ -334,6 +342,8 @@ def run_paper_scenario(
     t_final : float, optional
         Simulated time [s]; default: stand_time + 1.1 s per commanded step (plus 4 steps to
         come to rest) + settle_time.
+    plant : gbmpc.plants.Plant, optional
+        What the robot walks on (default: ``HybridPlant(sim_biped, profile=scenario.profile)``).
     """
     sc = scenario if scenario is not None else PaperScenario()
     missing = [m for m in (sc.stand_motion, *sc.sequence) if m not in graph.subgraphs]
@@ -362,9 +372,9 @@ def run_paper_scenario(
 
         pushes = (*tuple(pushes), *ctl.breakpoints(sc.stand_time + 1.0), Push(sc.stand_time, 0.0))
     t0 = time.perf_counter()
-    traj = simulate(
-        sim_biped, drv, start, mode0, tf, rate=sc.rate, disturbances=pushes, profile=sc.profile
-    )
+    if plant is None:
+        plant = HybridPlant(sim_biped, profile=sc.profile)
+    traj = plant.simulate(drv, start, mode0, tf, rate=sc.rate, disturbances=pushes)
     wall = time.perf_counter() - t0
     motion = _effective_motion(traj, ctl, sc.stand_motion)
     return ScenarioResult(
@@ -377,4 +387,6 @@ def run_paper_scenario(
         wall_time_s=wall,
         scenario=sc,
         graph=graph,
+        plant=plant.name,
+        plant_parameters=plant.parameters() if plant.name != "hybrid" else {},
     )

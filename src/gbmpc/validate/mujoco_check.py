@@ -135,10 +135,11 @@ def _foot_box(p: BipedParams, foot_mass: float, foot_inertia: float, name: str, 
     )
 
 
-def _capsule(z0: float, z1: float) -> str:
+def _capsule(z0: float, z1: float, contype: int = 0, name: str = "") -> str:
+    nm = f'name="{name}" ' if name else ""
     return (
-        f'<geom type="capsule" fromto="{_vec(0, 0, z0, 0, 0, z1)}" size="0.02" '
-        'contype="0" conaffinity="0" rgba="0.7 0.5 0.3 1"/>'
+        f'<geom {nm}type="capsule" fromto="{_vec(0, 0, z0, 0, 0, z1)}" size="0.02" '
+        f'contype="{contype}" conaffinity="0" rgba="0.7 0.5 0.3 1"/>'
     )
 
 
@@ -159,6 +160,9 @@ def mjcf(
     timeconst: float = 0.001,
     dampratio: float = 1.0,
     noslip_iterations: int = 0,
+    solimp: tuple[float, ...] = (0.99, 0.999, 0.0005, 0.5, 2.0),
+    ankle_damping: float | None = None,
+    link_contact: bool = False,
 ) -> str:
     """MJCF text of the planar biped (see the module docstring for the coordinate map).
 
@@ -189,6 +193,13 @@ def mjcf(
         ``timeconst >= 2 timestep``).
     noslip_iterations : int
         MuJoCo's post-solve no-slip iterations (0 = off).
+    solimp : tuple of 5 floats
+        Contact ``solimp`` (d0, dwidth, width [m], midpoint, power).
+    ankle_damping : float or None
+        Joint damping of both ankles [N m s] (free robot; None: 1e-6 on the swing ankle only).
+    link_contact : bool
+        Free robot: give the links (torso, thighs, shanks down to 5 cm above the ankle) collision
+        geoms named ``link_*`` that touch the ground (to detect a fall), contype 2.
     """
     p = params if params is not None else BipedParams()
     mode = check_mode(mode)
@@ -198,17 +209,28 @@ def mjcf(
         raise ValueError(f"foot_inertia must be > 0, got {foot_inertia!r}")
     st, sw = _ST[mode], _SW[mode]
     Ib, It, Is = p.inertia("body"), p.inertia("thigh"), p.inertia("shank")
+    if ankle_damping is None:
+        damp = {st: 0.0, sw: 1e-6}
+    else:
+        if not ankle_damping >= 0:
+            raise ValueError(f"ankle_damping must be >= 0, got {ankle_damping!r}")
+        damp = {"l": float(ankle_damping), "r": float(ankle_damping)}
+    if len(solimp) != 5:
+        raise ValueError(f"solimp must have 5 entries, got {solimp!r}")
+
+    lc = 2 if link_contact else 0
+    shank_end = -max(0.0, p.l_shank - 0.05) if link_contact else -p.l_shank
 
     def swing_leg(side: str, damping: float) -> str:
         return f"""
         <body name="thigh_{side}">
           {_hinge(f"hip_{side}")}
           {_rod_inertial(p.m_thigh, It, -p.c_thigh * p.l_thigh)}
-          {_capsule(0, -p.l_thigh)}
+          {_capsule(0, -p.l_thigh, lc, f"link_thigh_{side}" if lc else "")}
           <body name="shank_{side}" pos="{_vec(0, 0, -p.l_thigh)}">
             {_hinge(f"knee_{side}")}
             {_rod_inertial(p.m_shank, Is, -p.c_shank * p.l_shank)}
-            {_capsule(0, -p.l_shank)}
+            {_capsule(0, shank_end, lc, f"link_shank_{side}" if lc else "")}
             <body name="foot_{side}" pos="{_vec(0, 0, -p.l_shank)}">
               {_hinge(f"ankle_{side}", damping)}
               <site name="ankle_{side}" pos="0 0 0"/>
@@ -221,7 +243,7 @@ def mjcf(
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
   <option timestep="{_f(timestep)}" gravity="{_vec(0, 0, -p.gravity)}" integrator="implicitfast"
           cone="elliptic" noslip_iterations="{int(noslip_iterations)}"/>
-  <default><geom solref="{_vec(timeconst, dampratio)}" solimp="0.99 0.999 0.0005 0.5 2"/></default>
+  <default><geom solref="{_vec(timeconst, dampratio)}" solimp="{_vec(*solimp)}"/></default>
   <worldbody>"""
     if fixed_stance:
         body = f"""
@@ -260,7 +282,7 @@ def mjcf(
         }
     else:
         body = f"""
-    <geom name="ground" type="plane" size="5 1 0.1" contype="1" conaffinity="1"
+    <geom name="ground" type="plane" size="50 1 0.1" contype="1" conaffinity="{1 | lc}"
           friction="{_vec(mu, 0.005, 0.0001)}"/>
     <body name="torso" pos="0 0 0">
       <joint name="root_x" type="slide" axis="1 0 0"/>
@@ -268,9 +290,9 @@ def mjcf(
       {_hinge("torso")}
       <site name="hip" pos="0 0 0"/>
       {_rod_inertial(p.m_body, Ib, p.c_body * p.l_body)}
-      {_capsule(0, p.l_body)}
-      {swing_leg("l", 1e-6 if sw == "l" else 0.0)}
-      {swing_leg("r", 1e-6 if sw == "r" else 0.0)}
+      {_capsule(0, p.l_body, lc, "link_torso" if lc else "")}
+      {swing_leg("l", damp["l"])}
+      {swing_leg("r", damp["r"])}
     </body>
   </worldbody>"""
         gears = {f"hip_{s}": 1 for s in _SIDES}
