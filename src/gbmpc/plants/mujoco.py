@@ -120,8 +120,13 @@ class MujocoContact:
         ``τ = -I ω² a - 2 I ω ȧ`` with ``I`` the foot's inertia about its ankle, ``a`` its
         absolute angle.
     touchdown_debounce : float
-        How long [s] the swing foot must touch the ground without a break before the
-        touchdown is declared.
+        Longest wait [s]: the touchdown is declared this long after the armed swing foot's
+        first contact with the ground (positive normal force; a bounce does not restart it),
+        ...
+    impact_ratio : float
+        ... or earlier, at the first tick at which the impact is over: the landing foot's
+        normal force has exceeded ``impact_ratio`` times the robot's weight and fallen back
+        below it (MuJoCo's impact lasts 1-2 ms; before its end the rates are pre-impact).
     arm_clearance : float
         Height [m] the swing sole's lowest corner must reach before a touchdown can happen
         (after the previous one).
@@ -138,6 +143,7 @@ class MujocoContact:
     foot_inertia: float = 1.0
     swing_omega: float = 60.0
     touchdown_debounce: float = 3e-3
+    impact_ratio: float = 3.0
     arm_clearance: float = 2e-3
     push_duration: float = 1e-3
 
@@ -163,6 +169,7 @@ class MujocoContact:
         _num(self.foot_inertia, "foot_inertia", 0.0, 100.0)
         _num(self.swing_omega, "swing_omega", 0.0, 1e4)
         _num(self.touchdown_debounce, "touchdown_debounce", 0.0, 0.1, lo_open=False)
+        _num(self.impact_ratio, "impact_ratio", 0.0, 1e3)
         _num(self.arm_clearance, "arm_clearance", 0.0, 0.1)
         _num(self.push_duration, "push_duration", 0.0, 0.1)
 
@@ -404,6 +411,8 @@ class _Run:
         self.first_contact: float | None = None  # swing foot's contact start (armed)
         self.x_first: np.ndarray | None = None
         self.impulse_acc = np.zeros(2)
+        self.peak_sw = 0.0  # largest normal force on the landing foot since first contact
+        self.weight = float(m.body_subtreemass[0]) * p.gravity
         self.last_ground = 0.0  # last time any foot touched the ground
         self.impacts: list[ImpactEvent] = []
         self.push_events: list[PushEvent] = []
@@ -454,7 +463,8 @@ class _Run:
             a = acc[s]
             a[0] = a[0] + fw[[0, 2]]
             a[1] += fw[2] * c.pos[0]
-            a[2] += 1
+            if fw[2] > 0.0:
+                a[2] += 1
         self.cf = {s: (v[0], v[1], v[2]) for s, v in acc.items()}
 
     # ---------------------------------------------------------------- loop
@@ -502,7 +512,17 @@ class _Run:
             return False
         if self.first_contact is None:
             return False
-        return t - self.first_contact >= c.touchdown_debounce - 1e-9
+        if t - self.first_contact >= c.touchdown_debounce - 1e-9:
+            return True
+        limit = c.impact_ratio * self.weight
+        return self.peak_sw > limit and self.cf[sw][0][1] <= limit
+
+    def ankle_velocity(self, s: str) -> np.ndarray:
+        """World (x, z) velocity of ankle ``s`` [m/s]."""
+        v6 = np.zeros(6)
+        body = self.rob.foot_body[s]
+        self.mj.mj_objectVelocity(self.m, self.d, self.mj.mjtObj.mjOBJ_XBODY, body, v6, 0)
+        return v6[[3, 5]]
 
     def declare(self, t: float, x: np.ndarray) -> bool:
         """Switch stance at tick t; False if the run stops (max_impacts)."""
@@ -512,9 +532,6 @@ class _Run:
         old, new = self.mode, _OTHER[self.mode]
         foothold = float(self.ankle(_SIDE[new])[0])
         xm = self.x_first if self.x_first is not None else x
-        trailing = self.rob.foot_body[_SIDE[old]]
-        v6 = np.zeros(6)
-        self.mj.mj_objectVelocity(self.m, self.d, self.mj.mjtObj.mjOBJ_BODY, trailing, v6, 0)
         self.impacts.append(
             ImpactEvent(
                 t=float(t),
@@ -524,7 +541,7 @@ class _Run:
                 qd_plus=x[5:].copy(),
                 impulse=self.impulse_acc.copy(),
                 foothold_x=foothold,
-                lifting_ankle_velocity=v6[[3, 5]].copy(),
+                lifting_ankle_velocity=self.ankle_velocity(_SIDE[old]),
             )
         )
         self.first_contacts.append(float(self.first_contact))
@@ -576,6 +593,7 @@ class _Run:
         weight = float(self.m.body_subtreemass[0]) * self.plant.params.gravity
         for k in range(n_ticks + 1):
             t = k / self.rate if k < n_ticks else self.t_final
+            mj.mj_forward(m, d)  # positions and velocities of the tick's state
             x = self.plant.measure(self.rob, d)
             if self.check(t, x):
                 self.record(t, x, np.zeros(6), *self._nan_tick())
@@ -620,11 +638,9 @@ class _Run:
                         if self.first_contact is None:
                             self.first_contact = ts
                             self.x_first = x.copy()
+                            self.peak_sw = 0.0
                         self.impulse_acc += self.cf[sw][0] * self.h
-                    else:
-                        self.first_contact = None
-                        self.x_first = None
-                        self.impulse_acc = np.zeros(2)
+                        self.peak_sw = max(self.peak_sw, float(self.cf[sw][0][1]))
             Fs, Ms, Fw = Fs / self.nsub, Ms / self.nsub, Fw / self.nsub
             ax = float(self.ankle(st)[0])
             cop = Ms / Fs[1] - ax if Fs[1] > 0 else float("nan")
