@@ -160,3 +160,21 @@ def test_a_large_push_is_a_named_fall(graph):
     assert tr.failure in MUJOCO_FAILURES
     assert tr.fail_time > push.t
     assert len(tr.pushes) == 1
+
+
+def test_contact_figure_is_written_and_needs_a_mujoco_run(walk, tmp_path):
+    from gbmpc import viz
+
+    path = viz.plot_contact_comparison(walk.trajectory, tmp_path / "c.png", biped=BIPED)
+    assert path.stat().st_size > 10_000
+    with pytest.raises(ValueError, match="contact record"):
+        viz.plot_contact_comparison(simulate(BIPED, lambda t, x, m: np.zeros(6), _Z, "L", 0.01))
+
+
+def test_demo_rejects_continuous_control_on_mujoco(tmp_path):
+    from gbmpc.cli import main
+
+    assert main(["demo", "--plant", "mujoco", "--rate", "0", "--out", str(tmp_path)]) == 2
+
+
+_Z = np.array([0.0, 0.1, 0.4, 0.1, 0.7, 0, 0, 0, 0, 0])

@@ -82,10 +82,24 @@ def _paper_graph(path: Path, config: Path):
     return graph
 
 
+def _plant(name: str, biped, profile: str):
+    """The plant of ``--plant``: the hybrid model ("sim") or MuJoCo ("mujoco")."""
+    from gbmpc.plants import HybridPlant
+
+    if name == "mujoco":
+        from gbmpc.plants import MujocoPlant
+
+        return MujocoPlant(biped)
+    return HybridPlant(biped, profile=profile)
+
+
 def _cmd_demo(args) -> int:
     from gbmpc import Biped
     from gbmpc.scenario import PaperScenario, run_paper_scenario
 
+    if args.plant == "mujoco" and args.rate <= 0:
+        print("error: --plant mujoco needs a control rate > 0 (MuJoCo is a sampled plant)")
+        return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     biped = Biped()
@@ -98,7 +112,8 @@ def _cmd_demo(args) -> int:
         "slow → stand, three steps each"
     )
     sc = PaperScenario(law=args.law, rate=args.rate if args.rate > 0 else None)
-    res = run_paper_scenario(graph, sc, biped=biped)
+    plant = _plant(args.plant, biped, sc.profile)
+    res = run_paper_scenario(graph, sc, biped=biped, plant=plant)
     summary = res.summary()
     if not args.no_compare:
         # the same run under every law (and the paper's law at a higher rate), no figures
@@ -112,7 +127,8 @@ def _cmd_demo(args) -> int:
             if law == sc.law and rate == sc.rate:
                 r = res
             else:
-                r = run_paper_scenario(graph, PaperScenario(law=law, rate=rate), biped=biped)
+                sc_law = PaperScenario(law=law, rate=rate)
+                r = run_paper_scenario(graph, sc_law, biped=biped, plant=plant)
             sm = r.summary()
             rows.append(
                 {
@@ -256,6 +272,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-compare", action="store_true", help="skip the run under each law")
     p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]; 0 = continuous")
+    p.add_argument(
+        "--plant",
+        default="sim",
+        choices=("sim", "mujoco"),
+        help="what the robot walks on: the hybrid model (sim) or MuJoCo's rigid contact",
+    )
     p.set_defaults(func=_cmd_demo)
     p = sub.add_parser("gait", help="optimise a gait cycle (III-D) and save it as JSON")
     p.add_argument("--config", help="TOML gait design (configs/gait_*.toml)")

@@ -256,6 +256,10 @@ class ScenarioResult:
         files["fig4"] = viz.plot_waypoints(biped, groups, out / "fig4_waypoints.png")
         files["joints"] = viz.plot_trajectory(self.trajectory, out / "joints.png", biped=biped)
         files["fig5"] = viz.plot_graph(g, out / "fig5_graph.png", biped=biped)
+        if getattr(self.trajectory, "contact", None) is not None:  # a MuJoCo run
+            files["contact"] = viz.plot_contact_comparison(
+                self.trajectory, out / "contact_mujoco.png", biped=biped
+            )
         if gif:
             files["gif"] = viz.animate_trajectory(
                 self.trajectory, out / "walk.gif", biped, fps=20, motions=self.motion

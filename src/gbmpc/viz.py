@@ -21,6 +21,7 @@ __all__ = [
     "plot_graph",
     "plot_waypoints",
     "plot_phase_portrait",
+    "plot_contact_comparison",
 ]
 
 MOTION_COLOURS = ("tab:gray", "tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange")
@@ -360,5 +361,69 @@ def plot_phase_portrait(biped, traj, path=None, motions=None, title=None):
     ax.set_ylabel("y: left → right ankle [m]")
     ax.set_zlabel("kinetic energy [J]")
     ax.set_title(title or "Fig. 7 analogue: phase portrait")
+    fig.tight_layout()
+    return _finish(fig, path)
+
+
+def plot_contact_comparison(traj, path=None, biped=None, smooth=0.01):
+    """MuJoCo's normal force and CoP on the stance foot beside the model's, along a run.
+
+    Parameters
+    ----------
+    traj : gbmpc.plants.MujocoTrajectory
+        A run of :class:`gbmpc.plants.MujocoPlant` (its ``contact`` record holds the model's
+        ``force_model`` and ``cop_model`` for every sample's state and input).
+    path : path, optional
+    biped : Biped, optional
+        For the foot's toe and heel lines.
+    smooth : float
+        Width [s] of the moving average drawn over MuJoCo's per-tick values (0: none).
+    """
+    ex = getattr(traj, "contact", None)
+    if ex is None:
+        raise ValueError("traj has no MuJoCo contact record (run it on MujocoPlant)")
+    plt = _plt()
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8.5), sharex=True)
+    t = traj.t
+    N, Nm = traj.force[:, 1], ex.force_model[:, 1]
+    cop, copm = traj.cop, ex.cop_model
+    n = max(1, int(round(smooth / np.median(np.diff(t))))) if smooth > 0 and len(t) > 2 else 1
+    k = np.ones(n) / n
+
+    def avg(y):
+        if n == 1:
+            return y
+        ones = np.convolve(np.ones(len(y)), k, mode="same")  # no dip at the ends
+        return np.convolve(np.nan_to_num(y), k, mode="same") / ones
+
+    axes[0].plot(t, N, color="tab:blue", lw=0.4, alpha=0.35, label="MuJoCo N (per tick)")
+    axes[0].plot(t, avg(N), color="tab:blue", lw=1.2, label=f"MuJoCo N ({1e3 * smooth:g} ms mean)")
+    axes[0].plot(t, Nm, color="k", lw=1.0, ls="--", label="model N")
+    top = np.nanpercentile(np.concatenate([N, Nm]), 99.5) if len(t) else 1.0
+    axes[0].set_ylim(-0.05 * top, 1.3 * top)
+    axes[1].plot(t, cop, color="tab:red", lw=0.4, alpha=0.35, label="MuJoCo CoP (per tick)")
+    w = np.nan_to_num(N)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cop_avg = avg(np.nan_to_num(cop) * w) / avg(w) if n > 1 else cop
+    axes[1].plot(t, cop_avg, color="tab:red", lw=1.2, label="MuJoCo CoP (force-weighted mean)")
+    axes[1].plot(t, copm, color="k", lw=1.0, ls="--", label="model CoP")
+    if biped is not None:
+        for a in (axes[1],):
+            a.axhline(biped.params.foot_toe, color="k", ls=":", lw=1)
+            a.axhline(-biped.params.foot_heel, color="k", ls=":", lw=1)
+    axes[2].plot(t, np.degrees(ex.foot_tip), color="tab:green", lw=1.0, label="stance foot tip")
+    axes[2].plot(t, 1e3 * ex.slip, color="tab:orange", lw=1.0, label="slip [mm]")
+    for ev in getattr(traj, "events", []):
+        for a in axes:
+            a.axvline(ev.t, color="gray", lw=0.6, alpha=0.5)
+    for a, lab in zip(axes, ("N [N]", "CoP [m]", "tip [deg] / slip [mm]"), strict=True):
+        a.set_ylabel(lab)
+        a.legend(fontsize=7, ncol=3, loc="upper right")
+        a.grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    title = "MuJoCo (rigid contact) vs the model: stance-foot normal force and CoP"
+    if getattr(traj, "fell", False):
+        title += f" -- fell at t = {traj.fail_time:.3f} s: {traj.failure}"
+    axes[0].set_title(title, fontsize=10)
     fig.tight_layout()
     return _finish(fig, path)
