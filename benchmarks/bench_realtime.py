@@ -25,7 +25,8 @@ Run::
     .venv/bin/python benchmarks/bench_realtime.py            # full scenario (3 steps per phase)
     .venv/bin/python benchmarks/bench_realtime.py --quick    # 1 step per phase, no jit
 
-Writes ``benchmarks/results/realtime.json`` and ``benchmarks/results/realtime.md``.
+Writes ``benchmarks/results/realtime.json`` and ``benchmarks/results/realtime.md``
+(``realtime_mujoco.*`` with ``--plant mujoco``: the same run on MuJoCo's rigid contact).
 If a piece is missing (no graph, no GraphController) the benchmark says so in the output and
 skips that controller: no number is ever made up.
 """
@@ -141,13 +142,14 @@ def _work(tr) -> float:
 
 
 def run_one(name, kind, ctl, biped, x0, mode0, args, t_final) -> dict:
-    from gbmpc.simulate import simulate
+    from gbmpc.plants import HybridPlant, MujocoPlant
 
+    plant = MujocoPlant(biped) if args.plant == "mujoco" else HybridPlant(biped, args.profile)
     n_max = int(t_final * 1000 * 1.2) + 1000
     with tqdm(total=round(t_final, 1), desc=f"{name:>10s}", unit="sim-s") as bar:
         drv = Driver(ctl, kind, args.sequence, args.steps_per_phase, args.stand_time, n_max, bar)
         t0 = time.perf_counter()
-        tr = simulate(biped, drv, x0, mode0, t_final, rate=1000.0, profile=args.profile)
+        tr = plant.simulate(drv, x0, mode0, t_final, rate=1000.0)
         wall = time.perf_counter() - t0
     upd = drv.upd[: drv.n]
     dec = list(upd[drv.dec_flag[: drv.n]]) + [ns for ns, d in drv.impact_ns if d]
@@ -326,6 +328,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--only", default="graph,online_dp,nmpc,nmpc_jit", help="comma-separated controllers"
     )
+    ap.add_argument("--plant", default="sim", choices=("sim", "mujoco"), help="hybrid or MuJoCo")
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args(argv)
     args.sequence = ("slow", "fast", "slow", "stand")
@@ -362,6 +365,7 @@ def main(argv=None) -> int:
             "t_final": t_final,
             "rate_hz": 1000.0,
             "profile": args.profile,
+            "plant": args.plant,
             "graph_law": args.law,
             "gaits_sha256": {
                 f.name: __import__("hashlib").sha256(f.read_bytes()).hexdigest()[:16]
@@ -452,9 +456,10 @@ def main(argv=None) -> int:
         "RNEA; a decision = table look-up + new cubic)."
     )
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "realtime.json").write_text(json.dumps(res, indent=1, default=str) + "\n")
+    stem = "realtime_mujoco" if args.plant == "mujoco" else "realtime"
+    (args.out / f"{stem}.json").write_text(json.dumps(res, indent=1, default=str) + "\n")
     md = markdown(res)
-    (args.out / "realtime.md").write_text(md)
+    (args.out / f"{stem}.md").write_text(md)
     print(md)
     return 0
 

@@ -12,7 +12,7 @@ mujoco = pytest.importorskip("mujoco")
 from gbmpc import Biped  # noqa: E402
 from gbmpc.controller import GraphController  # noqa: E402
 from gbmpc.graph import GraphSpec, build_graph  # noqa: E402
-from gbmpc.plants import HybridPlant, MujocoContact, MujocoPlant, Plant  # noqa: E402
+from gbmpc.plants import HybridPlant, MujocoContact, MujocoFall, MujocoPlant, Plant  # noqa: E402
 from gbmpc.plants.base import as_controller  # noqa: E402
 from gbmpc.plants.mujoco import MUJOCO_FAILURES, _Run  # noqa: E402
 from gbmpc.scenario import PaperScenario, run_paper_scenario  # noqa: E402
@@ -73,6 +73,10 @@ def test_contact_parameters_are_validated():
         MujocoContact(foot_inertia=0.0)
     with pytest.raises(ValueError, match="solimp"):
         MujocoContact(solimp=(0.9, 0.8, 1e-3, 0.5, 2.0))
+    with pytest.raises(ValueError, match="tip_max"):
+        MujocoFall(tip_max=0.0)
+    with pytest.raises(ValueError, match="rate"):
+        HybridPlant(rate=500.0)
     with pytest.raises(ValueError, match="rate"):
         MujocoPlant().simulate(lambda t, x, m: np.zeros(6), np.zeros(10), "L", 0.1, rate=None)
 

@@ -15,10 +15,13 @@ Each control tick (``t = k / rate``)
    the plant's declared ``mode``.
 2. Fall criteria (:class:`MujocoFall`) are checked on the measured state and contacts.
 3. Touchdown: armed once the swing sole has risen above ``MujocoContact.arm_clearance``; the
-   swing foot's first contact starts a debounce; when the contact has lasted
-   ``touchdown_debounce`` s without a break the touchdown is declared at that tick, the mode
-   switches and ``on_impact(t, x_plus, new_mode)`` gets the measured state (MuJoCo's contact
-   takes a few ms to stop the foot: at first contact the rates are still pre-impact).
+   armed swing foot's first contact (positive normal force) starts it; it is declared at the
+   first tick at which MuJoCo's impact is over (the landing foot's normal force has risen
+   above ``impact_ratio`` times the weight and fallen back below it, typically 2 ms after
+   first contact) or ``touchdown_debounce`` s after first contact, whichever comes first.
+   Then the mode switches and ``on_impact(t, x_plus, new_mode)`` gets the measured state.
+   (At first contact MuJoCo's rates are still pre-impact; the controller re-anchored there
+   tips the new stance foot.)
 4. ``u = controller(t, x)``; MuJoCo's motors get ``u`` (stance ankle included); the swing
    ankle's motor gets instead a PD holding that foot level (the model's swing foot is
    massless and level). The PD is evaluated at every MuJoCo step.
