@@ -141,6 +141,12 @@ def _work(tr) -> float:
     return float(np.trapezoid(np.abs(p), tr.t))
 
 
+def _plant_text(sc) -> str:
+    if sc.get("plant") == "mujoco":
+        return "MuJoCo plant, default contact"
+    return f"hybrid model, {sc['profile']} profile"
+
+
 def run_one(name, kind, ctl, biped, x0, mode0, args, t_final) -> dict:
     from gbmpc.plants import HybridPlant, MujocoPlant
 
@@ -267,7 +273,7 @@ def markdown(res: dict) -> str:
         head += [
             f"Scenario: stand {fmt(sc.get('stand_time'))} s → {' → '.join(sc['sequence'])}, "
             f"{sc['steps_per_phase']} step(s) per walking phase, {fmt(sc.get('t_final'))} s "
-            f"simulated at {sc['rate_hz']:g} Hz ({sc['profile']} profile); GraphController "
+            f"simulated at {sc['rate_hz']:g} Hz ({_plant_text(sc)}); GraphController "
             f"law {sc.get('graph_law', 'paper')!r}; gaits (sha256[:16]) "
             + ", ".join(
                 f"{k} {v}" for k, v in sc.get("gaits_sha256", {}).items() if "paper" not in k
