@@ -182,3 +182,24 @@ def test_demo_rejects_continuous_control_on_mujoco(tmp_path):
 
 
 _Z = np.array([0.0, 0.1, 0.4, 0.1, 0.7, 0, 0, 0, 0, 0])
+
+
+@pytest.mark.parametrize("point", ["torso_com", "hip"])
+def test_a_small_push_changes_the_rates_as_the_models_impulsive_push(graph, point):
+    """A 2 N s push applied by MuJoCo as a 1-ms force gives the joint-rate jump of the model's
+    instantaneous push (apply_push, stance foot fixed) to 0.01 rad/s (the push lasts 1 ms:
+    q̈ τ with q̈ ≲ 10 rad/s² while standing), and the ground's horizontal impulse on the stance
+    foot (∫F dt − weight τ = m Δv_com − P) to 1 %."""
+    from gbmpc.simulate import apply_push
+
+    x0, mode = _start(graph)
+    ctl = GraphController(graph, BIPED, "stand", "reanchor")
+    ctl.reset(x0, mode)
+    push = Push(0.2, 2.0, point)
+    tr = MujocoPlant(BIPED).simulate(ctl, x0, mode, 0.3, disturbances=[push])
+    assert not tr.fell
+    ev = tr.pushes[0]
+    qd_model, imp_model = apply_push(BIPED, x0[:5], ev.qd_minus, mode, push)
+    np.testing.assert_allclose(ev.qd_plus - ev.qd_minus, qd_model - ev.qd_minus, atol=0.01)
+    assert abs(ev.qd_plus - ev.qd_minus).max() > 0.1  # the push did something
+    assert ev.stance_impulse[0] == pytest.approx(imp_model[0], rel=0.01)
