@@ -22,9 +22,9 @@ from pathlib import Path
 
 import daqp
 import numpy as np
+from gbmpc.analysis.survival import Scenario, run_scenario
 
 from gbmpc import __version__
-from gbmpc.analysis.survival import Scenario, run_scenario
 from gbmpc.graph import GraphSpec, build_graph
 from gbmpc.model import Biped
 from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
