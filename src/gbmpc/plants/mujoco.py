@@ -282,7 +282,7 @@ class MujocoPlant:
         contact: MujocoContact = MujocoContact(),  # noqa: B008 (frozen)
         fall: MujocoFall = MujocoFall(),  # noqa: B008 (frozen)
     ) -> None:
-        mj = mc._require_mujoco()
+        mj = mc.require_mujoco()
         if isinstance(params, Biped):
             biped = params
         elif params is None or isinstance(params, BipedParams):
@@ -391,7 +391,7 @@ class _Run:
         m, d, nsub = plant.build(rate)
         self.m, self.d, self.nsub = m, d, nsub
         self.h = 1.0 / (rate * nsub)
-        self.rob = mc._FreeRobot(m, "L")
+        self.rob = mc.FreeRobot(m, "L")
         p = plant.params
         c = plant.contact
         cx, cz = 0.5 * (p.foot_toe - p.foot_heel), -p.ankle_height + 0.5 * mc.FOOT_THICKNESS
@@ -493,7 +493,7 @@ class _Run:
         if self.link_hit:
             self.fail(FAIL_LINK, "a link (torso, thigh or shank) touches the ground", t)
             return True
-        hip_z = float(d.qpos[self.rob.m.jnt_qposadr[mc._jid(self.m, "root_z")]])
+        hip_z = float(d.qpos[self.rob.m.jnt_qposadr[mc.joint_id(self.m, "root_z")]])
         if fc.hip_min is not None and hip_z < fc.hip_min:
             self.fail(FAIL_HIP, f"hip at {hip_z:.4g} m < hip_min = {fc.hip_min:g} m", t)
             return True

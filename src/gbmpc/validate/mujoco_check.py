@@ -96,7 +96,7 @@ _QI = {"l": (1, 3), "r": (2, 4)}
 _UI = {"l": (0, 2, 4), "r": (1, 3, 5)}
 
 
-def _require_mujoco():
+def require_mujoco():
     if mujoco is None:  # pragma: no cover
         raise ImportError("gbmpc.validate.mujoco_check needs MuJoCo: pip install 'gbmpc[mujoco]'")
     return mujoco
@@ -318,14 +318,14 @@ def fixed_map(mode: str) -> np.ndarray:
     return T
 
 
-def _jid(m, name: str) -> int:
+def joint_id(m, name: str) -> int:
     return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
 
 
 def _fixed_index(m, mode: str) -> np.ndarray:
     st, sw = _ST[mode], _SW[mode]
     names = (f"ankle_{st}", f"knee_{st}", f"hip_{st}", f"hip_{sw}", f"knee_{sw}", f"ankle_{sw}")
-    return np.array([m.jnt_dofadr[_jid(m, n)] for n in names])
+    return np.array([m.jnt_dofadr[joint_id(m, n)] for n in names])
 
 
 @dataclass(frozen=True)
@@ -363,7 +363,7 @@ def compare_dynamics(
     ``model`` may be a compiled ``mujoco.MjModel`` of ``mjcf(biped.params, mode, True)`` to
     avoid recompiling.
     """
-    mj = _require_mujoco()
+    mj = require_mujoco()
     mode = check_mode(mode)
     q = np.asarray(q, dtype=float)
     qd = np.asarray(qd, dtype=float)
@@ -422,7 +422,7 @@ def free_state(biped: Biped, q, qd, mode: str, ankle=(0.0, None), m=None):
     qvel = np.zeros(m.nv)
 
     def put(name, pos, vel):
-        j = _jid(m, name)
+        j = joint_id(m, name)
         qpos[m.jnt_qposadr[j]] = pos
         qvel[m.jnt_dofadr[j]] = vel
 
@@ -439,7 +439,7 @@ def free_state(biped: Biped, q, qd, mode: str, ankle=(0.0, None), m=None):
     return qpos, qvel
 
 
-class _FreeRobot:
+class FreeRobot:
     """Index bookkeeping for reading our coordinates off the free MuJoCo robot."""
 
     def __init__(self, m, mode: str) -> None:
@@ -447,7 +447,7 @@ class _FreeRobot:
         self.st, self.sw = _ST[mode], _SW[mode]
 
         def ad(name):
-            j = _jid(m, name)
+            j = joint_id(m, name)
             return m.jnt_qposadr[j], m.jnt_dofadr[j]
 
         self.torso = ad("torso")
@@ -667,7 +667,7 @@ def validate_contact(
     -------
     ContactValidation
     """
-    mj = _require_mujoco()
+    mj = require_mujoco()
     mode = check_mode(mode)
     Q = np.atleast_2d(np.asarray(q_traj, dtype=float))
     QD = np.atleast_2d(np.asarray(qd_traj, dtype=float))
@@ -696,7 +696,7 @@ def validate_contact(
         )
     )
     d = mj.MjData(m)
-    rob = _FreeRobot(m, mode)
+    rob = FreeRobot(m, mode)
     st, sw = rob.st, rob.sw
     # Swing-foot level PD: about 60 rad/s on the foot's inertia about its ankle.
     cx, cz = 0.5 * (p.foot_toe - p.foot_heel), -p.ankle_height + 0.5 * FOOT_THICKNESS
