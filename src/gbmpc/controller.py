@@ -7,7 +7,7 @@ and ``on_impact(t, x_plus, new_mode)``).  At every waypoint it looks up the edge
     u(t) = F_I(q(t))^-1 (v(t) - G_I(q(t), q̇(t)))     (exact inverse dynamics, eq. 5)
 
 on the *measured* state, with ``v`` from the cubic of eq. (10) re-anchored at the state
-measured at the start of the edge (:class:`gbmpc.transition.InterWaypointController`).
+measured at the start of the edge (:mod:`gbmpc.realtime`).
 
 Timing
 ------
@@ -60,7 +60,24 @@ Feedback laws (``law=``, never replacing the paper's silently):
   toward the same target at the same arrival time (not within ``reanchor_min`` s of the
   arrival, where the cubic's accelerations blow up);
 * ``"pd"`` -- the paper's cubic from the edge start plus joint-space PD on top of inverse
-  dynamics: ``v = v* + Kp (q* − q) + Kd (q̇* − q̇)``.
+  dynamics: ``v = v* + Kp (q* − q) + Kd (q̇* − q̇)``;
+* ``"qp"`` -- ``"reanchor"`` tracked through the contact QP
+  (:class:`gbmpc.realtime.contact_qp.ContactQP`): where exact inverse dynamics of ``v*`` would
+  take the stance wrench outside ``N ≥ N_min``, ``|F_x| ≤ μ N`` or the CoP margin, the nearest
+  admissible acceleration (weighted) is realised instead, so a push saturates the ankle rather
+  than tipping the foot;
+* ``"mpc"`` -- ``"qp"`` plus decisions from the measured state
+  (:class:`gbmpc.replan.MeasuredStatePlanner`): at every waypoint and touchdown the subgraph's
+  edge is checked from the measured state (contact-valid and mode-invariant cubic); if it is
+  not, and whenever the contact QP is active inside an edge (at most every ``replan_min``
+  s), the next waypoint and its arrival time are re-chosen by ``cost(x → x_j, h) + V(j)``
+  over the graph's nodes and a time grid.  With no valid candidate the current plan is kept.
+
+The tracking (exact inverse dynamics or the contact QP) and the cubic are the real-time core
+(:mod:`gbmpc.realtime`: :class:`~gbmpc.realtime.dynamics.StanceDynamics` is the one
+inverse-dynamics implementation).  Where the subgraph comes from is an injected
+:class:`gbmpc.policy.EdgePolicy` (the offline table by default; the online DP baseline is
+another policy).
 
 Continuous control (``simulate(..., rate=None)``) evaluates the controller at solver stages and
 then at the recorded samples (back in time).  The controller keeps its timeline of segments
@@ -76,9 +93,11 @@ control rate (ZOH) the controller is called once per sample, in order, and none 
 arises.  ``on_impact`` drops the segments that started after the touchdown (at trial points
 beyond it).
 
-Hot path: ``update`` within an edge does one cubic evaluation and one Pinocchio RNEA with
-preallocated buffers and returns an internal (6,) buffer that the next call overwrites; starting
-an edge allocates its segment record and a log entry.
+Hot path: ``update`` within an edge validates nothing (``reset`` did), does one affine
+evaluation of ``v*`` and one Pinocchio RNEA with preallocated buffers (the contact laws add
+one centre-of-mass pass, and on ticks where a limit is active one CRBA, one CoM Jacobian and
+one 5×5 DAQP solve), and returns an internal (6,) buffer that the next call overwrites;
+starting an edge allocates its segment record and a log entry.
 """
 
 from __future__ import annotations
@@ -258,7 +277,7 @@ class GraphController:
         The controller's model (default Table I). The simulated robot may differ.
     motion : str, optional
         Initial active motion (default: the first subgraph of ``graph``).
-    law : {"paper", "reanchor", "pd"}
+    law : {"paper", "reanchor", "pd", "qp", "mpc"}
         Feedback law (module docstring); "paper" is III-F.
     reanchor_period : float
         Re-anchoring period [s] of ``law="reanchor"``.
@@ -272,6 +291,14 @@ class GraphController:
         Weight of the cost-to-go in the touchdown re-entry rule [per unit of J].
     impact_window : float
         A touchdown within this time [s] of the planned arrival at a pre-impact node is on plan.
+    contact : ContactLimits, optional
+        Limits of the contact QP (laws "qp", "mpc"); default :class:`ContactLimits()`.
+    planner : PlannerOptions, optional
+        Options of the measured-state planner (law "mpc").
+    replan_min : float
+        Least time [s] between two in-edge re-plans (law "mpc").
+    policy : EdgePolicy, optional
+        Source of the subgraph (default: the graph's offline table, :class:`TablePolicy`).
     schedule : sequence of (steps, motion), optional
         Switch to ``motion`` after ``steps`` touchdowns counted from the last reset (requests
         are applied like :meth:`set_motion`, i.e. at the next waypoint; ``steps = 0`` at reset).
