@@ -41,7 +41,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("cost", ("gbmpc.cost", "gbmpc.constraints")),
     ("gait", ("gbmpc.gait",)),
     ("graph", ("gbmpc.graph",)),
-    ("realtime", ("gbmpc.realtime",)),
+    ("realtime", ("gbmpc.realtime", "gbmpc.replan")),  # replan: the integrator's, not here yet
     ("controller", ("gbmpc.controller",)),
     ("plants", ("gbmpc.simulate", "gbmpc.plants", "gbmpc.validate")),
     ("baselines", ("gbmpc.baselines",)),
