@@ -13,7 +13,7 @@ stand-still waypoint, N = 100, exact cost (as in tests/test_controller.py).
   the waypoint times) and at 1 kHz ZOH (max |x − x_node| at the touchdowns, physical profile).
 * ``mass_error``: torso mass +10 % in the simulated robot only (paper and physical profile):
   survival and steps per law.
-* ``sweep`` (with --sweep): :func:`gbmpc.controller.survival_sweep` per law.
+* ``sweep`` (with --sweep): :func:`gbmpc.analysis.survival.survival_sweep` per law.
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from gbmpc import __version__
-from gbmpc.controller import LAWS, GraphController, Scenario, survival_sweep
+from gbmpc.analysis.survival import Scenario, survival_sweep
+from gbmpc.controller import LAWS, GraphController
 from gbmpc.model import Biped, BipedParams
 from gbmpc.simulate import simulate
 

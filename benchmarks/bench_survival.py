@@ -13,7 +13,7 @@ import json
 import time
 
 from gbmpc import Biped
-from gbmpc.controller import Scenario, survival_sweep
+from gbmpc.analysis.survival import Scenario, survival_sweep
 from gbmpc.graph import GraphSpec, build_graph
 
 b = Biped()

@@ -18,8 +18,6 @@ from gbmpc.controller import (
     Decision,
     GraphController,
     ResetResult,
-    Scenario,
-    survival_sweep,
 )
 from gbmpc.model import Biped, BipedParams
 from gbmpc.simulate import simulate
@@ -408,28 +406,6 @@ def test_update_allocates_nothing(graph, law):
     assert u is u0
     assert after - before <= 0, after - before  # nothing kept per call
     assert peak - before < 2048, peak - before  # transient scalars and Pinocchio's return only
-
-
-# ---------------------------------------------------------------------------- survival sweep
-@pytest.mark.slow
-def test_survival_sweep_smoke(graph):
-    sc = Scenario(
-        motion="slow", start="slow.a", steps=2, push_step=1, push_phase=0.3, profile="paper"
-    )
-    res = survival_sweep(
-        graph,
-        sc,
-        laws=("pd",),
-        push_max=20.0,
-        mass_max=0.2,
-        iters=1,
-        directions=("forward",),
-        mass_signs=("up",),
-    )
-    r = res["pd"]
-    assert r.nominal_survives and r.nominal_steps == 2
-    assert 0.0 <= r.push_forward <= 20.0 and 0.0 <= r.mass_up <= 0.2
-    assert r.sims == len(r.detail) >= 3
 
 
 def test_reanchor_late_call_goes_to_the_next_edge(graph):
