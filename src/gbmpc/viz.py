@@ -21,6 +21,7 @@ __all__ = [
     "plot_graph",
     "plot_waypoints",
     "plot_phase_portrait",
+    "plot_robustness_map",
 ]
 
 MOTION_COLOURS = ("tab:gray", "tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange")
@@ -360,5 +361,85 @@ def plot_phase_portrait(biped, traj, path=None, motions=None, title=None):
     ax.set_ylabel("y: left → right ankle [m]")
     ax.set_zlabel("kinetic energy [J]")
     ax.set_title(title or "Fig. 7 analogue: phase portrait")
+    fig.tight_layout()
+    return _finish(fig, path)
+
+
+def plot_robustness_map(result, path=None, plant="sim", laws=None, gaits=None):
+    """Survival heat map of the single-push protocol: push phase × signed push magnitude.
+
+    Parameters
+    ----------
+    result : dict
+        A ``gbmpc.robustness/1`` document (``benchmarks/results/robustness.json``) or its
+        ``plants.<plant>`` entry.
+    plant : str
+        Which plant of the document.
+    laws, gaits : sequence of str, optional
+        Panels: one column per law, one row per gait (default: all in the document).
+
+    Each cell is one trial: green survived, red fell (the first failure ends the scan of
+    that phase and direction), white not tried; forward pushes up, backward pushes down
+    [N s]; the black step line is the reported value (every grid push up to it survived).
+    """
+    plt = _plt()
+    from matplotlib.colors import ListedColormap
+
+    entry = result["plants"][plant] if "plants" in result else result
+    laws_d = entry["laws"]
+    laws = list(laws) if laws is not None else list(laws_d)
+    if not laws:
+        raise ValueError("laws must name at least one law of the result")
+    for law in laws:
+        if law not in laws_d or "push" not in laws_d[law]:
+            raise ValueError(f"laws: no single-push map for law {law!r} in the result")
+    gaits = list(gaits) if gaits is not None else list(laws_d[laws[0]]["push"])
+    fig, axes = plt.subplots(
+        len(gaits), len(laws), figsize=(3.2 * len(laws), 3.0 * len(gaits)), squeeze=False
+    )
+    cmap = ListedColormap(["white", "tab:red", "tab:green"])
+    cap = max(float(entry.get("config", {}).get("grid_cap", 40.0)), 1.0)
+    for r, gait in enumerate(gaits):
+        for c, law in enumerate(laws):
+            ax = axes[r, c]
+            d = laws_d[law]
+            cells = d["push"].get(gait, {})
+            trials = d.get("push_trials", {}).get(gait, {})
+            step = float(d.get("grid_step_Ns", 1.0))
+            phases = sorted(cells, key=float)
+            n = int(round(cap / step))
+            img = np.zeros((2 * n + 1, max(len(phases), 1)))
+            for j, ph in enumerate(phases):
+                for dkey, sgn in (("fwd", 1), ("back", -1)):
+                    for p, ok, *_ in trials.get(ph, {}).get(dkey, []):
+                        k = int(round(p / step))
+                        if 0 < k <= n:
+                            img[n + sgn * k, j] = 2 if ok else 1
+                nominal_ok = cells[ph]["fwd"] is not None
+                img[n, j] = 2 if nominal_ok else 1
+            ax.imshow(
+                img,
+                origin="lower",
+                aspect="auto",
+                cmap=cmap,
+                vmin=0,
+                vmax=2,
+                extent=(-0.5, len(phases) - 0.5, -cap - step / 2, cap + step / 2),
+                interpolation="nearest",
+            )
+            for j, ph in enumerate(phases):
+                for dkey, sgn in (("fwd", 1), ("back", -1)):
+                    v = cells[ph][dkey]
+                    if v is not None:
+                        ax.hlines(sgn * (v + step / 2), j - 0.5, j + 0.5, colors="k", lw=1.5)
+            ax.axhline(0.0, color="0.5", lw=0.5)
+            ax.set_xticks(range(len(phases)))
+            ax.set_xticklabels([f"{ph} %" for ph in phases])
+            ax.set_title(f"{law}, {gait}", fontsize=10)
+            if c == 0:
+                ax.set_ylabel("push [N s]  (− backward, + forward)")
+            if r == len(gaits) - 1:
+                ax.set_xlabel("push at % of the step")
+    fig.suptitle(f"Single 1-ms torso push, survival of 5 further steps ({plant})", fontsize=11)
     fig.tight_layout()
     return _finish(fig, path)

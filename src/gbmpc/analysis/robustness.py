@@ -176,16 +176,16 @@ class RobustnessConfig:
 
     @classmethod
     def quick(cls, **overrides) -> RobustnessConfig:
-        """A CI-sized protocol: 3 phases, a 5 N s grid to 20 N s, 3 trials of 10 steps."""
+        """A CI-sized protocol: the 50 % push on a 10 N s grid to 20 N s, 2 trials of 10 steps."""
         base = dict(
-            phases=(0.1, 0.5, 0.9),
-            grid_step=5.0,
-            grid_step_other=5.0,
+            phases=(0.5,),
+            grid_step=10.0,
+            grid_step_other=10.0,
             grid_cap=20.0,
-            random_P=(5.0, 10.0),
-            random_trials=3,
+            random_P=(5.0,),
+            random_trials=2,
             random_steps=10,
-            mass_scales=(0.9, 1.1),
+            mass_scales=(1.2,),
         )
         base.update(overrides)
         return cls(**base)
@@ -479,8 +479,8 @@ def random_pushes(
     """Poisson pushes: ``{"random": {P: {"mean_steps", "steps", "completed", ...}}}``.
 
     Each trial runs the gait ``config.random_gait`` from its node ``a`` for at most
-    ``random_steps`` touchdowns (``t_final`` = 1.5 ``random_steps`` ``step_time``, the mean
-    nominal step time, 1 s if unknown); its score is the number of touchdowns before the fall
+    ``random_steps`` touchdowns (``t_final`` = 1.5 ``random_steps`` ``step_time``, default
+    1 s per step); its score is the number of touchdowns before the fall
     (``random_steps`` if it does not fall).
     """
     gait = config.random_gait
@@ -588,16 +588,13 @@ def evaluate_law(
     step = config.grid_step if grid_step is None else float(grid_step)
     plant = plant_factory(biped, config.mu_nominal)
     out: dict = {"grid_step_Ns": step, "wall_time_s": {}}
-    step_time = None
     if "push" in sections:
         t0 = time.perf_counter()
         out.update(push_map(graph, factory, plant, config, step, progress=progress))
         out["wall_time_s"]["push"] = time.perf_counter() - t0
-        nom = out["push_nominal"].get(config.random_gait)
-        step_time = nom["step_time_s"] if nom else None
     if "random" in sections:
         t0 = time.perf_counter()
-        out.update(random_pushes(graph, factory, plant, config, step_time, progress=progress))
+        out.update(random_pushes(graph, factory, plant, config, progress=progress))
         out["wall_time_s"]["random"] = time.perf_counter() - t0
     if "paper_run" in sections:
         t0 = time.perf_counter()

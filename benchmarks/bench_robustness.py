@@ -1,0 +1,213 @@
+"""Robustness benchmark (issue 10) → benchmarks/results/robustness.json (gbmpc.robustness/1).
+
+Per plant and law (protocol in :mod:`gbmpc.analysis.robustness`): the single-push map (largest
+push on a grid, every smaller grid push survived, 5 further steps; slow and fast gaits, 10-90 %
+of a step, forward and backward), Poisson pushes (mean steps until fall, censored), and the
+paper run with torso mass ×0.8-1.2, μ = 0.6, sensor noise and a 1-ms actuation delay.
+
+Run (from the repository root):
+
+    nice .venv/bin/python benchmarks/bench_robustness.py --plant sim --laws paper,reanchor,pd
+    .venv/bin/python benchmarks/bench_robustness.py --quick --out /tmp/robustness_quick.json
+
+``--headline`` (default: the first law) is measured on the 1 N s grid, the others on 2 N s.
+An existing output file keeps the results of the other plants (``plants.<other>``) and, with
+``--merge-laws``, of the other laws of the same plant. ``--jobs 2`` runs laws in 2 processes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from gbmpc import Biped
+from gbmpc.analysis.robustness import (
+    SCHEMA,
+    RobustnessConfig,
+    evaluate_law,
+    law_factory,
+)
+from gbmpc.controller import LAWS
+from gbmpc.graph import GraphSpec, build_graph
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _machine() -> dict:
+    import pinocchio
+    import scipy
+
+    return {
+        "platform": platform.platform(),
+        "python": sys.version.split()[0],
+        "cpu_count": os.cpu_count(),
+        "loadavg_start": list(os.getloadavg()),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "pinocchio": pinocchio.__version__,
+    }
+
+
+def _config(args) -> RobustnessConfig:
+    over = {}
+    if args.trials is not None:
+        over["random_trials"] = args.trials
+    if args.cap is not None:
+        over["grid_cap"] = args.cap
+    if args.grid is not None:
+        over["grid_step"] = args.grid
+    return RobustnessConfig.quick(**over) if args.quick else RobustnessConfig(**over)
+
+
+def _job(law: str, section: str, args, position: int) -> tuple[str, str, dict, float]:
+    from gbmpc.analysis.plant import make_plant
+
+    cpu0 = time.process_time()
+    biped = Biped()
+    graph = build_graph(GraphSpec.from_toml(args.config), biped)
+    cfg = _config(args)
+    step = cfg.grid_step if law == args.headline else cfg.grid_step_other
+    with tqdm(desc=f"{args.plant}/{law}/{section}", unit="sim", position=position) as bar:
+        res = evaluate_law(
+            graph,
+            law_factory(graph, biped, law),
+            cfg,
+            biped=biped,
+            plant_factory=lambda b, mu: make_plant(args.plant, b, mu=mu),
+            grid_step=step,
+            sections=(section,),
+            progress=bar,
+        )
+    return law, section, res, time.process_time() - cpu0
+
+
+def _write_atomic(path: Path, data: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(data, fh, indent=1, allow_nan=False)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--plant", choices=("sim", "mujoco"), default="sim")
+    ap.add_argument("--laws", default=",".join(LAWS), help="comma-separated law names")
+    ap.add_argument("--headline", default=None, help="law on the fine grid (default: first)")
+    ap.add_argument("--quick", action="store_true", help="coarse grid, few trials (CI size)")
+    ap.add_argument("--trials", type=int, default=None, help="random-push trials per P")
+    ap.add_argument("--grid", type=float, default=None, help="headline law's grid [N s]")
+    ap.add_argument("--cap", type=float, default=None, help="largest single push [N s]")
+    ap.add_argument(
+        "--sections", default="push,random,paper_run", help="subset of push,random,paper_run"
+    )
+    ap.add_argument("--jobs", type=int, default=1, help="processes (one law each)")
+    ap.add_argument("--config", default=str(ROOT / "configs" / "paper.toml"))
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "robustness.json"))
+    ap.add_argument("--merge-laws", action="store_true", help="keep other laws of this plant")
+    args = ap.parse_args(argv)
+    laws = [s.strip() for s in args.laws.split(",") if s.strip()]
+    bad = [law for law in laws if law not in LAWS]
+    if not laws or bad:
+        ap.error(f"--laws must be among {', '.join(LAWS)}; got {args.laws!r}")
+    args.headline = args.headline or laws[0]
+    if args.headline not in laws:
+        ap.error(f"--headline must be one of --laws, got {args.headline!r}")
+    args.sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
+    if args.jobs < 1:
+        ap.error("--jobs must be >= 1")
+    cfg = _config(args)  # validates the numbers before any simulation
+
+    t0 = time.perf_counter()
+    started = datetime.now(UTC).isoformat(timespec="seconds")
+    machine = _machine()
+    order = {"random": 0, "push": 1, "paper_run": 2}  # longest first (2 processes)
+    tasks = sorted(((law, sec) for law in laws for sec in args.sections), key=lambda t: order[t[1]])
+    if args.jobs == 1:
+        done = [_job(law, sec, args, 0) for law, sec in tasks]
+    else:
+        with ProcessPoolExecutor(max_workers=args.jobs) as ex:
+            futs = [
+                ex.submit(_job, law, sec, args, i % args.jobs) for i, (law, sec) in enumerate(tasks)
+            ]
+            done = [f.result() for f in futs]
+    results: dict[str, dict] = {law: {"wall_time_s": {}, "cpu_time_s": {}} for law in laws}
+    for law, sec, res, cpu in done:
+        wall_sec = res.pop("wall_time_s")
+        results[law].update(res)
+        results[law]["wall_time_s"].update(wall_sec)
+        results[law]["cpu_time_s"][sec] = cpu
+    cpu_total = sum(d[3] for d in done)
+    wall = time.perf_counter() - t0
+
+    out_path = Path(args.out)
+    data = {}
+    if out_path.exists():
+        try:
+            old = json.loads(out_path.read_text())
+            if old.get("schema") == SCHEMA:
+                data = old
+        except (OSError, ValueError):
+            data = {}
+    plants = data.get("plants", {})
+    entry = plants.get(args.plant, {}) if args.merge_laws else {}
+    laws_out = dict(entry.get("laws", {}))
+    laws_out.update({law: results[law] for law in laws})
+    machine["loadavg_end"] = list(os.getloadavg())
+    plants[args.plant] = {
+        "laws": laws_out,
+        "config": asdict(cfg),
+        "quick": bool(args.quick),
+        "headline_grid_law": args.headline,
+        "wall_time_s": wall,
+        "cpu_time_s": cpu_total,
+        "started_utc": started,
+        "machine": machine,
+        "jobs": args.jobs,
+    }
+    data.update(
+        {
+            "schema": SCHEMA,
+            "headline_law": args.headline,
+            "plants": plants,
+            "machine": machine,
+            "wall_time_s": wall,
+        }
+    )
+    _write_atomic(out_path, data)
+    print(f"wrote {out_path} ({wall:.0f} s wall, {cpu_total:.0f} s CPU)")
+    for law in laws:
+        r = results[law]
+        for gait, cells in r.get("push", {}).items():
+            row = "  ".join(f"{k}%: {v['fwd']}/{v['back']}" for k, v in cells.items())
+            print(f"{law:>9} {gait:>5} push fwd/back [N s]  {row}")
+        if "random" in r:
+            ms = ", ".join(f"P={k}: {v['mean_steps']:.1f}" for k, v in r["random"].items())
+            print(f"{law:>9} random mean steps  {ms}")
+        if "mass" in r:
+            cond = {f"m×{k}": v["completed"] for k, v in r["mass"].items()}
+            cond.update({k: r[k]["completed"] for k in ("nominal", "mu06", "noise", "delay")})
+            print(f"{law:>9} paper run completed  {cond}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
