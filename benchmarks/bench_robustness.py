@@ -38,6 +38,7 @@ from gbmpc.analysis.robustness import (
     RobustnessConfig,
     evaluate_law,
     law_factory,
+    summary_markdown,
 )
 from gbmpc.controller import LAWS
 from gbmpc.graph import GraphSpec, build_graph
@@ -107,6 +108,21 @@ def _write_atomic(path: Path, data: dict) -> None:
         raise
 
 
+def _report(data: dict, args) -> None:
+    if args.figure:
+        from gbmpc.viz import plot_robustness_map
+
+        print("wrote", plot_robustness_map(data, args.figure, plant=args.plant))
+    if args.markdown:
+        text = summary_markdown(data, args.plant)
+        path = Path(args.markdown)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+        print(text)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--plant", choices=("sim", "mujoco"), default="sim")
@@ -122,6 +138,11 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=1, help="processes (one law each)")
     ap.add_argument("--config", default=str(ROOT / "configs" / "paper.toml"))
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "robustness.json"))
+    ap.add_argument("--figure", default=None, help="also write the heat map (PNG) here")
+    ap.add_argument("--markdown", default=None, help="also write the README tables here")
+    ap.add_argument(
+        "--report-only", action="store_true", help="no simulation: figure/tables from --out"
+    )
     ap.add_argument("--merge-laws", action="store_true", help="keep other laws of this plant")
     args = ap.parse_args(argv)
     laws = [s.strip() for s in args.laws.split(",") if s.strip()]
@@ -135,6 +156,9 @@ def main(argv=None) -> int:
     if args.jobs < 1:
         ap.error("--jobs must be >= 1")
     cfg = _config(args)  # validates the numbers before any simulation
+    if args.report_only:
+        _report(json.loads(Path(args.out).read_text()), args)
+        return 0
 
     t0 = time.perf_counter()
     started = datetime.now(UTC).isoformat(timespec="seconds")
@@ -193,6 +217,7 @@ def main(argv=None) -> int:
         }
     )
     _write_atomic(out_path, data)
+    _report(data, args)
     print(f"wrote {out_path} ({wall:.0f} s wall, {cpu_total:.0f} s CPU)")
     for law in laws:
         r = results[law]

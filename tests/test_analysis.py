@@ -336,3 +336,50 @@ def test_survival_sweep_smoke(graph):
     assert r.nominal_survives and r.nominal_steps == 2
     assert 0.0 <= r.push_forward <= 20.0 and 0.0 <= r.mass_up <= 0.2
     assert r.sims == len(r.detail) >= 3
+
+
+# ---------------------------------------------------------------------------------- report
+def _doc():
+    """A synthetic robustness document: one law, one gait, two phases, a 2 N s grid to 10."""
+    trials = {
+        "10": {"fwd": [[2.0, True, 6, None], [4.0, False, 2, "CoP outside the foot"]], "back": []},
+        "50": {
+            "fwd": [[p, True, 6, None] for p in (2.0, 4.0, 6.0, 8.0, 10.0)],
+            "back": [[2.0, False, 1, "x"]],
+        },
+    }
+    law = {
+        "grid_step_Ns": 2.0,
+        "push": {"slow": {"10": {"fwd": 2.0, "back": 0.0}, "50": {"fwd": 10.0, "back": 0.0}}},
+        "push_trials": {"slow": trials},
+        "push_censored": {"slow": {"10": {"fwd": False, "back": False}, "50": {"fwd": True}}},
+        "random": {"5": {"mean_steps": 12.5, "completed": 3, "trials": 20}},
+    }
+    return {
+        "schema": "gbmpc.robustness/1",
+        "plants": {"sim": {"laws": {"x": law}, "config": {"grid_cap": 10.0}}},
+    }
+
+
+def test_heat_map_cells_follow_the_trials():
+    from gbmpc.viz import plot_robustness_map
+
+    fig = plot_robustness_map(_doc(), plant="sim")
+    img = np.asarray(fig.axes[0].images[0].get_array())
+    assert img.shape == (11, 2)  # −10..10 N s in 2 N s cells, two phases
+    n = 5  # row of the undisturbed run
+    assert img[n, 0] == 2 and img[n + 1, 0] == 2 and img[n + 2, 0] == 1  # 2 ok, 4 fell
+    assert np.all(img[n + 3 :, 0] == 0) and np.all(img[:n, 0] == 0)  # not tried
+    assert np.all(img[n : n + 6, 1] == 2) and img[n - 1, 1] == 1  # all forward ok, −2 fell
+    with pytest.raises(ValueError, match="laws"):
+        plot_robustness_map(_doc(), plant="sim", laws=["nope"])
+
+
+def test_summary_markdown_marks_censored_cells():
+    from gbmpc.analysis.robustness import summary_markdown
+
+    text = summary_markdown(_doc(), "sim")
+    assert "| `x`, slow (2 N s) | 2 / 0 | ≥ 10 / 0 |" in text
+    assert "| `x` | 12.5 (3) |" in text
+    with pytest.raises(ValueError, match="plant"):
+        summary_markdown(_doc(), "mujoco")

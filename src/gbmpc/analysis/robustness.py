@@ -57,6 +57,7 @@ __all__ = [
     "paper_run_conditions",
     "evaluate_law",
     "run_robustness",
+    "summary_markdown",
 ]
 
 SCHEMA = "gbmpc.robustness/1"
@@ -659,3 +660,81 @@ def run_robustness(
             progress=progress,
         )
     return {"plant": plant, "headline_law": headline, "config": asdict(config), "laws": laws_out}
+
+
+# ---------------------------------------------------------------------------- report
+def _fmt(v) -> str:
+    if v is None:
+        return "—"
+    return f"{v:g}"
+
+
+def summary_markdown(doc: Mapping, plant: str = "sim") -> str:
+    """README tables (markdown) of one plant of a ``gbmpc.robustness/1`` document.
+
+    One table of the single-push map (fwd / back [N s] per gait and phase, ``≥`` when
+    nothing failed up to the cap, "—" when the undisturbed run already fails), one of the
+    random pushes (mean steps until fall) and one of the paper run under model errors.
+    """
+    if doc.get("schema") != SCHEMA:
+        raise ValueError(f"doc must be a {SCHEMA} document, got schema {doc.get('schema')!r}")
+    if plant not in doc.get("plants", {}):
+        raise ValueError(f"plant must be one of {list(doc.get('plants', {}))}, got {plant!r}")
+    entry = doc["plants"][plant]
+    laws = entry["laws"]
+    lines = []
+    push_laws = [k for k, v in laws.items() if "push" in v]
+    if push_laws:
+        first = laws[push_laws[0]]["push"]
+        phases = sorted({p for g in first.values() for p in g}, key=float)
+        lines.append("| law, gait (grid) | " + " | ".join(f"{p} %" for p in phases) + " |")
+        lines.append("|---" * (len(phases) + 1) + "|")
+        for law in push_laws:
+            d = laws[law]
+            for gait, cells in d["push"].items():
+                cens = d.get("push_censored", {}).get(gait, {})
+                row = []
+                for p in phases:
+                    c = cells.get(p, {})
+                    pair = []
+                    for k in ("fwd", "back"):
+                        ge = "≥ " if cens.get(p, {}).get(k) else ""
+                        pair.append(ge + _fmt(c.get(k)))
+                    row.append(" / ".join(pair))
+                step = _fmt(d.get("grid_step_Ns"))
+                lines.append(f"| `{law}`, {gait} ({step} N s) | " + " | ".join(row) + " |")
+        lines.append("")
+    rnd_laws = [k for k, v in laws.items() if "random" in v]
+    if rnd_laws:
+        Ps = list(laws[rnd_laws[0]]["random"])
+        n = laws[rnd_laws[0]]["random"][Ps[0]]
+        lines.append(
+            f"| law (random pushes, {n['trials']} trials) | "
+            + " | ".join(f"P = {P} N s" for P in Ps)
+            + " |"
+        )
+        lines.append("|---" * (len(Ps) + 1) + "|")
+        for law in rnd_laws:
+            r = laws[law]["random"]
+            lines.append(
+                f"| `{law}` | "
+                + " | ".join(f"{r[P]['mean_steps']:.1f} ({r[P]['completed']})" for P in Ps)
+                + " |"
+            )
+        lines.append("")
+    run_laws = [k for k, v in laws.items() if "mass" in v]
+    if run_laws:
+        scales = list(laws[run_laws[0]]["mass"])
+        cols = ["nominal", *[f"torso ×{s}" for s in scales], "μ = 0.6", "noise", "1 ms delay"]
+        lines.append("| law (paper run) | " + " | ".join(cols) + " |")
+        lines.append("|---" * (len(cols) + 1) + "|")
+
+        def cell(res) -> str:
+            return "completes" if res["completed"] else f"falls, step {res['steps']}"
+
+        for law in run_laws:
+            d = laws[law]
+            vals = [d["nominal"], *[d["mass"][s] for s in scales], d["mu06"], d["noise"]]
+            vals.append(d["delay"])
+            lines.append(f"| `{law}` | " + " | ".join(cell(v) for v in vals) + " |")
+    return "\n".join(lines) + "\n"
