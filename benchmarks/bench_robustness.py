@@ -24,8 +24,8 @@ import platform
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, replace
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -72,15 +72,21 @@ def _config(args) -> RobustnessConfig:
     return RobustnessConfig.quick(**over) if args.quick else RobustnessConfig(**over)
 
 
-def _job(law: str, section: str, args, position: int) -> tuple[str, str, dict, float]:
+def _job(law: str, section: str, part, args) -> tuple[str, str, dict, float]:
+    """One piece of the protocol: a law's push map of one gait, random pushes of one P, or
+    its paper runs."""
     from gbmpc.analysis.plant import make_plant
 
     cpu0 = time.process_time()
     biped = Biped()
     graph = build_graph(GraphSpec.from_toml(args.config), biped)
     cfg = _config(args)
+    if section == "push":
+        cfg = replace(cfg, gaits=(part,))
+    elif section == "random":
+        cfg = replace(cfg, random_P=(part,))
     step = cfg.grid_step if law == args.headline else cfg.grid_step_other
-    with tqdm(desc=f"{args.plant}/{law}/{section}", unit="sim", position=position) as bar:
+    with tqdm(desc=f"{args.plant}/{law}/{section}/{part}", unit="sim", leave=False) as bar:
         res = evaluate_law(
             graph,
             law_factory(graph, biped, law),
@@ -92,6 +98,14 @@ def _job(law: str, section: str, args, position: int) -> tuple[str, str, dict, f
             progress=bar,
         )
     return law, section, res, time.process_time() - cpu0
+
+
+def _merge(dst: dict, src: dict) -> None:
+    for k, v in src.items():
+        if isinstance(v, dict) and isinstance(dst.get(k), dict):
+            _merge(dst[k], v)
+        else:
+            dst[k] = v
 
 
 def _write_atomic(path: Path, data: dict) -> None:
@@ -106,6 +120,43 @@ def _write_atomic(path: Path, data: dict) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def _document(out_path, args, cfg, laws, results, machine, started, t0, cpu_total) -> dict:
+    data = {}
+    if out_path.exists():
+        try:
+            old = json.loads(out_path.read_text())
+            if old.get("schema") == SCHEMA:
+                data = old
+        except (OSError, ValueError):
+            data = {}
+    plants = data.get("plants", {})
+    entry = plants.get(args.plant, {}) if args.merge_laws else {}
+    laws_out = dict(entry.get("laws", {}))
+    laws_out.update({law: results[law] for law in laws})
+    wall = time.perf_counter() - t0
+    plants[args.plant] = {
+        "laws": laws_out,
+        "config": asdict(cfg),
+        "quick": bool(args.quick),
+        "headline_grid_law": args.headline,
+        "wall_time_s": wall,
+        "cpu_time_s": cpu_total,
+        "started_utc": started,
+        "machine": {**machine, "loadavg_now": list(os.getloadavg())},
+        "jobs": args.jobs,
+    }
+    data.update(
+        {
+            "schema": SCHEMA,
+            "headline_law": args.headline,
+            "plants": plants,
+            "machine": machine,
+            "wall_time_s": wall,
+        }
+    )
+    return data
 
 
 def _report(data: dict, args) -> None:
@@ -163,60 +214,39 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     started = datetime.now(UTC).isoformat(timespec="seconds")
     machine = _machine()
-    order = {"random": 0, "push": 1, "paper_run": 2}  # longest first (2 processes)
-    tasks = sorted(((law, sec) for law in laws for sec in args.sections), key=lambda t: order[t[1]])
+    tasks = []  # cheap sections first: a run cut short keeps the push maps and paper runs
+    if "push" in args.sections:
+        tasks += [(law, "push", g) for g in cfg.gaits for law in laws]
+    if "paper_run" in args.sections:
+        tasks += [(law, "paper_run", None) for law in laws]
+    if "random" in args.sections:
+        tasks += [(law, "random", P) for P in cfg.random_P for law in laws]
+    results: dict[str, dict] = {law: {"wall_time_s": {}, "cpu_time_s": {}} for law in laws}
+    cpu_total = 0.0
+    out_path = Path(args.out)
+
+    def collect(item, n_done: int) -> None:
+        nonlocal cpu_total
+        law, sec, res, cpu = item
+        for k, v in res.pop("wall_time_s").items():
+            results[law]["wall_time_s"][k] = results[law]["wall_time_s"].get(k, 0.0) + v
+        results[law]["cpu_time_s"][sec] = results[law]["cpu_time_s"].get(sec, 0.0) + cpu
+        _merge(results[law], res)
+        cpu_total += cpu
+        doc = _document(out_path, args, cfg, laws, results, machine, started, t0, cpu_total)
+        doc["plants"][args.plant]["complete"] = n_done == len(tasks)
+        _write_atomic(out_path, doc)
+
     if args.jobs == 1:
-        done = [_job(law, sec, args, 0) for law, sec in tasks]
+        for i, (law, sec, part) in enumerate(tasks):
+            collect(_job(law, sec, part, args), i + 1)
     else:
         with ProcessPoolExecutor(max_workers=args.jobs) as ex:
-            futs = [
-                ex.submit(_job, law, sec, args, i % args.jobs) for i, (law, sec) in enumerate(tasks)
-            ]
-            done = [f.result() for f in futs]
-    results: dict[str, dict] = {law: {"wall_time_s": {}, "cpu_time_s": {}} for law in laws}
-    for law, sec, res, cpu in done:
-        wall_sec = res.pop("wall_time_s")
-        results[law].update(res)
-        results[law]["wall_time_s"].update(wall_sec)
-        results[law]["cpu_time_s"][sec] = cpu
-    cpu_total = sum(d[3] for d in done)
+            futs = [ex.submit(_job, law, sec, part, args) for law, sec, part in tasks]
+            for i, f in enumerate(as_completed(futs)):
+                collect(f.result(), i + 1)
     wall = time.perf_counter() - t0
-
-    out_path = Path(args.out)
-    data = {}
-    if out_path.exists():
-        try:
-            old = json.loads(out_path.read_text())
-            if old.get("schema") == SCHEMA:
-                data = old
-        except (OSError, ValueError):
-            data = {}
-    plants = data.get("plants", {})
-    entry = plants.get(args.plant, {}) if args.merge_laws else {}
-    laws_out = dict(entry.get("laws", {}))
-    laws_out.update({law: results[law] for law in laws})
-    machine["loadavg_end"] = list(os.getloadavg())
-    plants[args.plant] = {
-        "laws": laws_out,
-        "config": asdict(cfg),
-        "quick": bool(args.quick),
-        "headline_grid_law": args.headline,
-        "wall_time_s": wall,
-        "cpu_time_s": cpu_total,
-        "started_utc": started,
-        "machine": machine,
-        "jobs": args.jobs,
-    }
-    data.update(
-        {
-            "schema": SCHEMA,
-            "headline_law": args.headline,
-            "plants": plants,
-            "machine": machine,
-            "wall_time_s": wall,
-        }
-    )
-    _write_atomic(out_path, data)
+    data = json.loads(out_path.read_text())
     _report(data, args)
     print(f"wrote {out_path} ({wall:.0f} s wall, {cpu_total:.0f} s CPU)")
     for law in laws:
