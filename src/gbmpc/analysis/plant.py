@@ -86,14 +86,17 @@ def make_plant(kind: str, biped: Biped | None = None, *, mu: float = 0.8):
     biped : Biped, optional
         The simulated robot (e.g. :func:`gbmpc.analysis.perturb.scaled_torso`).
     mu : float
-        Friction coefficient of the ground (the hybrid simulator's fall criterion).
+        Friction coefficient of the ground: the hybrid simulator's fall criterion
+        (``|F_x| <= mu N``, ``|Λ_x| <= mu Λ_y``; its feet never slip), MuJoCo's Coulomb
+        friction (``MujocoContact(mu=...)``; its feet slip).
     """
     if kind == "sim":
+        # with gbmpc.plants: return HybridPlant(biped, fall=friction(mu))
         return SimPlant(biped, fall=friction(mu))
     if kind == "mujoco":
         try:
-            from gbmpc.plants import MujocoPlant
+            from gbmpc.plants import MujocoContact, MujocoPlant
         except ImportError as exc:
             raise ValueError("plant 'mujoco' needs gbmpc.plants.MujocoPlant (not found)") from exc
-        return MujocoPlant(biped if biped is not None else Biped(), mu=mu)
+        return MujocoPlant(biped, contact=MujocoContact(mu=mu))
     raise ValueError(f"plant must be one of {PLANTS}, got {kind!r}")
