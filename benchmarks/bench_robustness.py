@@ -69,6 +69,8 @@ def _config(args) -> RobustnessConfig:
         over["grid_cap"] = args.cap
     if args.grid is not None:
         over["grid_step"] = args.grid
+    if args.phases is not None:
+        over["phases"] = tuple(float(v) / 100.0 for v in args.phases.split(","))
     return RobustnessConfig.quick(**over) if args.quick else RobustnessConfig(**over)
 
 
@@ -182,6 +184,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="coarse grid, few trials (CI size)")
     ap.add_argument("--trials", type=int, default=None, help="random-push trials per P")
     ap.add_argument("--grid", type=float, default=None, help="headline law's grid [N s]")
+    ap.add_argument("--phases", default=None, help="push phases [%% of a step], e.g. 10,50,90")
     ap.add_argument("--cap", type=float, default=None, help="largest single push [N s]")
     ap.add_argument(
         "--sections", default="push,random,paper_run", help="subset of push,random,paper_run"
