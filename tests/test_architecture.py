@@ -50,14 +50,10 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("cli", ("gbmpc.cli", "gbmpc.__main__")),
 )
 
-#: Known upward imports still in the code, as (importer, imported) module pairs.  The
-#: survival sweeps of controller.py run the simulator (controller.py, the integrator moves
-#: them to gbmpc.analysis).  Do not add to this list.
-PENDING: frozenset[tuple[str, str]] = frozenset(
-    {
-        ("gbmpc.controller", "gbmpc.simulate"),
-    }
-)
+#: Known upward imports still in the code, as (importer, imported) module pairs.  None are
+#: left (the survival sweeps moved to gbmpc.analysis, the breakpoint pushes to
+#: gbmpc.simulate.breakpoints).  Do not add to this list.
+PENDING: frozenset[tuple[str, str]] = frozenset()
 
 #: The only functions below ``viz`` allowed to import ``gbmpc.viz`` (lazily): thin delegates
 #: that draw a result, as (module, qualified function name).

@@ -18,13 +18,10 @@ from gbmpc.controller import (
     Decision,
     GraphController,
     ResetResult,
-    Scenario,
-    run_scenario,
-    survival_sweep,
 )
 from gbmpc.gait import Gait
 from gbmpc.model import Biped, BipedParams
-from gbmpc.simulate import FAIL_BODY, Push, simulate
+from gbmpc.simulate import FAIL_BODY, breakpoints, simulate
 from gbmpc.transition import realtime_input
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,7 +90,7 @@ def test_waypoints_hit_in_continuous_simulation(graph, law):
         rate=None,
         rtol=1e-12,
         atol=1e-12,
-        disturbances=ctl.breakpoints(t_final),
+        disturbances=breakpoints(ctl, t_final),
     )
     assert tr.status == "completed", tr.failure_detail
     assert len(tr.events) == 2
@@ -418,52 +415,6 @@ def test_update_allocates_nothing(graph, law):
     # (laws qp, mpc) also DAQP's result (x, multipliers, info): measured 3.5 kB
     bound = 2048 if law not in ("qp", "mpc") else 4096
     assert peak - before < bound, peak - before
-
-
-# ---------------------------------------------------------------------------- survival sweep
-@pytest.mark.slow
-def test_survival_sweep_smoke(graph):
-    sc = Scenario(
-        motion="slow", start="slow.a", steps=2, push_step=1, push_phase=0.3, profile="paper"
-    )
-    res = survival_sweep(
-        graph,
-        sc,
-        laws=("pd",),
-        push_max=20.0,
-        mass_max=0.2,
-        iters=1,
-        directions=("forward",),
-        mass_signs=("up",),
-    )
-    r = res["pd"]
-    assert r.nominal_survives and r.nominal_steps == 2
-    # one halving: the result is on the grid {0, max/2, max}
-    assert r.push_forward in (0.0, 10.0, 20.0) and r.mass_up in (0.0, 0.1, 0.2)
-    # re-derived by direct simulation (run_scenario, not the sweep): the push time from the
-    # nominal touchdowns, then the bisection's verdicts
-    nominal, _ = run_scenario(graph, sc, "pd")
-    t = [0.0] + [e.t for e in nominal.events]
-    assert r.push_time == pytest.approx(t[1] + 0.3 * (t[2] - t[1]), abs=1e-12)
-
-    def survives(push=0.0, mass=0.0):
-        real = Biped(BipedParams(m_body=BIPED.params.m_body * (1.0 + mass)))
-        pushes = (Push(r.push_time, push, sc.push_point),) if push else ()
-        tr, _ = run_scenario(graph, sc, "pd", sim_biped=real, pushes=pushes)
-        return not tr.fell and len(tr.events) >= sc.steps
-
-    # the same one-halving bisection, done here by direct simulation
-    def expected(ok, hi):
-        return hi if ok(hi) else (hi / 2 if ok(hi / 2) else 0.0)
-
-    assert r.push_forward == expected(lambda v: survives(push=v), 20.0)
-    assert r.mass_up == expected(lambda v: survives(mass=v), 0.2)
-    # the trials: nominal, then per quantity the maximum and (if it fails) the midpoint
-    assert (
-        r.sims
-        == len(r.detail)
-        == 1 + sum(1 if v == m else 2 for v, m in ((r.push_forward, 20.0), (r.mass_up, 0.2)))
-    )
 
 
 def test_reanchor_late_call_goes_to_the_next_edge(graph):

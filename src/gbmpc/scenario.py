@@ -22,7 +22,7 @@ from gbmpc.controller import GraphController
 from gbmpc.graph import Graph
 from gbmpc.model import Biped
 from gbmpc.plants import HybridPlant
-from gbmpc.simulate import Trajectory
+from gbmpc.simulate import Trajectory, breakpoints
 
 __all__ = ["PaperScenario", "ScenarioResult", "run_paper_scenario", "SUMMARY_SCHEMA"]
 
@@ -374,7 +374,7 @@ def run_paper_scenario(
         # pushes make it stop at the planned stand-still waypoints and at the first request.
         from gbmpc.simulate import Push
 
-        pushes = (*tuple(pushes), *ctl.breakpoints(sc.stand_time + 1.0), Push(sc.stand_time, 0.0))
+        pushes = (*tuple(pushes), *breakpoints(ctl, sc.stand_time + 1.0), Push(sc.stand_time, 0.0))
     t0 = time.perf_counter()
     if plant is None:
         plant = HybridPlant(sim_biped, profile=sc.profile)

@@ -51,7 +51,7 @@ the start and end, and on both sides of every touchdown and push (equal times, p
 first).
 """
 
-from gbmpc.simulate.disturbances import Push, apply_push, push_jacobian
+from gbmpc.simulate.disturbances import Push, apply_push, breakpoints, push_jacobian
 from gbmpc.simulate.engine import simulate
 from gbmpc.simulate.falls import (
     FAIL_BODY,
@@ -75,6 +75,7 @@ __all__ = [
     "FallCriteria",
     "Failure",
     "Push",
+    "breakpoints",
     "ImpactEvent",
     "PushEvent",
     "Sample",

@@ -10,7 +10,7 @@ import numpy as np
 from gbmpc.model import Biped, check_mode, check_vector
 from gbmpc.simulate.falls import _real
 
-__all__ = ["Push", "push_jacobian", "apply_push"]
+__all__ = ["Push", "push_jacobian", "apply_push", "breakpoints"]
 
 
 @dataclass(frozen=True)
@@ -82,3 +82,11 @@ def apply_push(biped: Biped, q, qd, mode: str, push: Push) -> tuple[np.ndarray, 
     J_com = biped.com_jacobian(q) - (J_l if mode == "L" else J_r)
     stance_impulse = biped.total_mass * (J_com @ dqd) - push.impulse
     return qd + dqd, stance_impulse
+
+
+def breakpoints(controller, t_final: float) -> tuple[Push, ...]:
+    """Zero-impulse pushes at ``controller.breakpoint_times(t_final)`` (continuous runs).
+
+    See :meth:`gbmpc.controller.GraphController.breakpoint_times`.
+    """
+    return tuple(Push(t, 0.0) for t in controller.breakpoint_times(t_final))
