@@ -106,6 +106,90 @@ def bench_update(graph, biped, law, calls):
         "p99_us": float(np.percentile(us, 99)),
         "mean_us": float(us.mean()),
         "edge_change_median_us": float(np.median(chg)),
+        "edge_change_p99_us": float(np.percentile(chg, 99)),
+    }
+
+
+def bare_rnea(biped, calls):
+    """Pinocchio's RNEA alone on the stance model (the floor of any inverse-dynamics tick)."""
+    import pinocchio as pin
+
+    sm = biped.stance_model("L")
+    model, data = sm.model, sm.model.createData()
+    rng = np.random.default_rng(0)
+    q, v, a = (rng.normal(size=5) for _ in range(3))
+    for _ in range(200):
+        pin.rnea(model, data, q, v, a)
+    dt = np.empty(calls)
+    pc = time.perf_counter_ns
+    for i in range(calls):
+        t0 = pc()
+        pin.rnea(model, data, q, v, a)
+        dt[i] = pc() - t0
+    return {"median_us": float(np.median(dt) / 1e3), "p99_us": float(np.percentile(dt, 99) / 1e3)}
+
+
+class _Timed:
+    """A controller wrapper timing every update; ticks with a measured-state decision apart."""
+
+    def __init__(self, ctl):
+        self.ctl = ctl
+        self.tick, self.decision = [], []
+
+    def reset(self, *a):
+        return self.ctl.reset(*a)
+
+    def set_motion(self, name):
+        self.ctl.set_motion(name)
+
+    def on_impact(self, t, x, mode):
+        self.ctl.on_impact(t, x, mode)
+
+    def update(self, t, x):
+        n = len(self.ctl.decision_times) + len(self.ctl.log)
+        t0 = time.perf_counter_ns()
+        u = self.ctl.update(t, x)
+        dt = (time.perf_counter_ns() - t0) / 1e3
+        decided = len(self.ctl.decision_times) + len(self.ctl.log) != n
+        (self.decision if decided else self.tick).append(dt)
+        return u
+
+
+def pushed_run(graph, biped, law, push=-10.0, phase=0.5):
+    """Every update of a slow-gait run with a torso push mid-step (1 kHz): ticks, decisions."""
+    from gbmpc.analysis.survival import run_scenario
+    from gbmpc.simulate import Push
+
+    sc = Scenario(motion="slow", start="slow.a", steps=4, push_step=1)
+    nominal, _ = run_scenario(graph, sc, law, biped=biped)
+    t1, t2 = nominal.events[0].t, nominal.events[1].t
+    i = node(graph, "slow.a")
+    ctl = GraphController(graph, biped, "slow", law)
+    ctl.reset(graph.states[i], "L")
+    timed = _Timed(ctl)
+    tr = simulate(
+        biped,
+        timed,
+        graph.states[i],
+        "L",
+        3.0,
+        rate=1000.0,
+        disturbances=(Push(t1 + phase * (t2 - t1), push),),
+        max_impacts=sc.steps,
+    )
+    tk, dc = np.array(timed.tick), np.array(timed.decision)
+    qp = getattr(ctl, "_cqp", None)
+    return {
+        "push_Ns": push,
+        "survived": bool(not tr.fell),
+        "steps": len(tr.events),
+        "ticks": int(tk.size),
+        "tick_median_us": float(np.median(tk)),
+        "tick_p99_us": float(np.percentile(tk, 99)),
+        "decision_ticks": int(dc.size),
+        "decision_median_us": float(np.median(dc)) if dc.size else None,
+        "decision_p99_us": float(np.percentile(dc, 99)) if dc.size else None,
+        "qp_solves": None if qp is None else qp.solves,
     }
 
 
@@ -199,9 +283,13 @@ def main():
         "graph": {"nodes": graph.n_nodes, "edges": len(graph.edges)},
         "laws": {},
     }
+    res["bare_rnea"] = bare_rnea(biped, calls)
+    print(f"bare Pinocchio RNEA: median {res['bare_rnea']['median_us']:.2f} µs")
     for law in LAWS:
         t0 = time.perf_counter()
         r = {"update": bench_update(graph, biped, law, calls)}
+        r["pushed_run"] = pushed_run(graph, biped, law)
+        r["update"]["ratio_to_bare_rnea"] = r["update"]["median_us"] / res["bare_rnea"]["median_us"]
         r["tracking"] = tracking(graph, biped, law)
         if not args.quick:
             r["mass_error_+10%"] = mass_error(graph, biped, law)
@@ -210,6 +298,10 @@ def main():
         u = r["update"]
         print(
             f"{law:9s} update median {u['median_us']:.1f} µs p99 {u['p99_us']:.1f} µs; "
+            f"edge change median {u['edge_change_median_us']:.1f} µs; "
+            f"pushed run: tick median {r['pushed_run']['tick_median_us']:.1f} µs p99 "
+            f"{r['pushed_run']['tick_p99_us']:.1f} µs, "
+            f"decisions {r['pushed_run']['decision_ticks']}; "
             f"waypoint err {r['tracking']['continuous_max_waypoint_error']:.2e}"
         )
     if args.sweep:
@@ -228,7 +320,9 @@ def main():
         for k, v in sw.items():
             print(k, v.push_forward, v.push_backward, v.mass_up, v.mass_down, v.sims)
     OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(res, indent=1, default=float))
+    tmp = OUT.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(res, indent=1, default=float))
+    os.replace(tmp, OUT)
     print("wrote", OUT)
 
 

@@ -293,6 +293,12 @@ class GraphController:
         Options of the measured-state planner (law "mpc").
     replan_min : float
         Least time [s] between two in-edge re-plans (law "mpc").
+    reanchor_tolerance : float
+        Law "mpc": a re-anchored cubic whose predicted contact violation exceeds this
+        fraction of the robot's weight triggers a re-plan; if none is valid and the arrival is
+        within ``reanchor_skip_window`` [s], the current cubic goes on instead.
+    reanchor_skip_window : float
+        See ``reanchor_tolerance``.
     policy : EdgePolicy, optional
         Source of the subgraph (default: the graph's offline table, :class:`TablePolicy`).
     schedule : sequence of (steps, motion), optional
@@ -319,6 +325,8 @@ class GraphController:
         contact: ContactLimits | None = None,
         planner: PlannerOptions | None = None,
         replan_min: float = 0.01,
+        reanchor_tolerance: float = 0.25,
+        reanchor_skip_window: float = 0.12,
         policy: EdgePolicy | None = None,
         schedule=(),
         x0=None,
@@ -367,6 +375,8 @@ class GraphController:
         self._cqp = ContactQP(self._dyn, self.contact) if law in _QP_LAWS else None
         self._track = self._cqp.input if self._cqp is not None else self._dyn.inverse_dynamics
         self.replan_min = _positive(replan_min, "replan_min", allow_zero=True)
+        self.reanchor_tolerance = _positive(reanchor_tolerance, "reanchor_tolerance", True)
+        self.reanchor_skip_window = _positive(reanchor_skip_window, "reanchor_skip_window", True)
         self._planner = MeasuredStatePlanner(graph, biped, planner) if law == "mpc" else None
         self._t_replan = -math.inf
         if policy is None:
@@ -391,6 +401,7 @@ class GraphController:
         self._t_last = math.nan
         self._steps = 0
         self._reanchors = 0
+        self._reanchor_skips = 0
         self.log: list[Decision] = []
         self._reset_result: ResetResult | None = None
         if x0 is not None:
@@ -508,6 +519,7 @@ class GraphController:
             "steps_per_motion": self.steps_per_motion(),
             "events": counts,
             "reanchors": self._reanchors,
+            "reanchor_skips": self._reanchor_skips,
             "reset": None if self._reset_result is None else self._reset_result.distance,
         }
 
@@ -582,6 +594,7 @@ class GraphController:
         self.log = []
         self._steps = 0
         self._reanchors = 0
+        self._reanchor_skips = 0
         self._t0 = t0
         self._t_last = math.nan
         self._t_replan = t0  # the first edge is checked at its start; in-edge re-plans later
@@ -666,14 +679,18 @@ class GraphController:
         )
         self.log.append(Decision(t, event, self._motion, node, e, dst, h, detail))
 
-    def _plan_valid(self, x: np.ndarray, node: int, dst: int, h: float) -> bool:
-        """Is the cubic from the measured x to dst in h contact-valid and mode-invariant?"""
+    def _plan_valid(self, x: np.ndarray, node: int, dst: int, h: float, tol: float = 0.0) -> bool:
+        """Is the cubic from the measured x to dst in h mode-invariant and contact-valid?
+
+        ``tol`` is the contact violation (over the weight, :meth:`MeasuredStatePlanner.evaluate`)
+        accepted as valid.
+        """
         tic = time.perf_counter()
         mode = str(self._modes[node])
         pl = self._planner
         nodes, hh = np.array([dst]), np.array([h])
         _, viol = pl.evaluate(x, mode, self._sub(), nodes, hh)
-        valid = viol[0] == 0.0 and bool(pl.invariant(x, mode, nodes, hh)[0])
+        valid = viol[0] <= tol and bool(pl.invariant(x, mode, nodes, hh)[0])
         self.decision_times.append(time.perf_counter() - tic)
         return valid
 
@@ -711,6 +728,22 @@ class GraphController:
                 seg.t_next = seg.t1  # too close to the arrival to re-anchor (a late call)
                 continue
             if seg.t_next < seg.t1:  # re-anchor inside the edge (law "reanchor")
+                if self._planner is not None and not self._plan_valid(
+                    x, seg.src, seg.dst, seg.t1 - t, self.reanchor_tolerance
+                ):
+                    # law "mpc": the re-anchored cubic is not contact-valid from the measured
+                    # state: re-plan (target and arrival); failing that, late in the edge keep
+                    # the current cubic under the QP (the 1/h² accelerations of a late
+                    # re-anchor after a push tip the foot), earlier re-anchor as usual (the
+                    # swing leg needs it: without it a forward push makes the foot strike early)
+                    if t - self._t_replan >= self.replan_min and self._replan(
+                        t, x, seg.src, "re-anchored cubic not contact-valid"
+                    ):
+                        continue
+                    if seg.t1 - t < self.reanchor_skip_window:
+                        seg.t_next = self._t_next(t, seg.t1)
+                        self._reanchor_skips += 1
+                        continue
                 A = _fit(x, self._X[seg.dst], seg.t1 - t)
                 self._push(
                     _Segment(
