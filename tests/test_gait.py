@@ -95,7 +95,7 @@ def evaluated(biped, slow, fast):
         (dict(cost="trapezoid"), "cost must be one of"),
         (dict(mu=0.0), "mu must be >"),
         (dict(torque_limit=(1.0, 2.0)), "torque_limit"),
-        (dict(starts=0), "starts must be a positive integer"),
+        (dict(starts=0), "starts must be >= 1"),
         (dict(restarts=-1), "restarts must be >= 0"),
         (dict(clearance_window=(0.2, 1.5)), "clearance_window"),
     ],
@@ -308,7 +308,7 @@ def test_consistency_check_catches_a_weakened_gait(biped, slow, fast):
 # ---------------------------------------------------------------------------- JSON, plot
 def test_json_round_trip_exact(slow, tmp_path):
     s = slow.to_json()
-    g = Gait.from_json(s)
+    g = Gait.from_json_text(s)
     assert g == slow
     assert g.to_json() == s
     p = tmp_path / "g.json"
@@ -385,7 +385,7 @@ def test_stand_still_default(biped):
     assert abs(g.metrics["com_offset"]) < 1e-9  # CoM over the stance ankle
     assert 0.02 <= g.metrics["swing_height"] <= 0.1
     assert abs(g.metrics["cop"]) < 1e-9 and g.metrics["min_normal_fraction"] == pytest.approx(1)
-    assert Gait.from_json(g.to_json()) == g
+    assert Gait.from_json_text(g.to_json()) == g
 
 
 def test_stand_still_override_and_errors(biped):

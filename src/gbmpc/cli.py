@@ -14,6 +14,14 @@ Sub-commands
     Build the offline graph (III-E): edges, DP per motion, checks; print a summary.
 ``gbmpc inspect graphs/paper.npz``
     Load a graph (refusing a corrupted file) and print its summary and checks.
+
+Errors
+------
+A user error (a bad, missing or malformed config, a wrong type or value, a corrupted or
+stale graph, an output path that is not a regular file) prints one line
+``gbmpc: error: <file>: <key>: <problem> (allowed: ...)`` and exits with status 2.  An internal
+failure prints one line and a hint and exits with 1 (``--debug``: the traceback).  Ctrl-C exits
+with 130; every output is written atomically, so an interrupted run leaves the old files.
 """
 
 from __future__ import annotations
@@ -22,11 +30,36 @@ import argparse
 import json
 import sys
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["main"]
+from gbmpc.fileio import atomic_write_text, check_target
+from gbmpc.validation import InputError, as_input_error, check_int, check_real, one_line
+
+__all__ = ["main", "build_parser", "shipped_file"]
+
+#: Exit status of a user error (bad input), an internal failure and Ctrl-C.
+EXIT_USAGE, EXIT_INTERNAL, EXIT_INTERRUPT = 2, 1, 130
+
+
+def shipped_file(rel: str) -> Path:
+    """A shipped data file (``configs/paper.toml``, ``gaits/slow.json``) by project-relative path.
+
+    Looked up in the installed package data (``gbmpc/data/``) and then in the project root of
+    a source checkout (the folder holding ``src/gbmpc``); never in the current directory.
+    """
+    here = Path(__file__).resolve().parent
+    for base in (here / "data", here.parent.parent):
+        p = base / rel
+        if p.is_file():
+            return p
+    raise InputError(
+        "not found in the package data nor the project root (pass the path explicitly)",
+        None,
+        rel,
+    )
 
 
 def _cmd_info(args) -> int:
@@ -69,29 +102,84 @@ def _transition_demo(biped, out: Path) -> dict:
     }
 
 
-def _paper_graph(path: Path, config: Path):
-    """Load the graph at ``path``; build it from ``config`` first if it is missing."""
-    from gbmpc.graph import Graph, GraphSpec, build_graph
+def _build_checked(config: Path, biped=None, **kw):
+    """Build the graph of ``config``, record its sources, verify and check it (nothing saved).
+
+    Returns (graph, report, build time [s]).
+    """
+    from gbmpc.graph import GraphSpec, build_graph
+    from gbmpc.graph.io import source_hashes
+
+    spec = GraphSpec.from_toml(config)
+    t0 = time.perf_counter()
+    try:
+        graph = build_graph(spec, biped, progress=True, **kw)
+    except ValueError as exc:
+        raise as_input_error(exc, config) from exc
+    t_build = time.perf_counter() - t0
+    graph = graph.with_sources(source_hashes(spec, config))
+    graph.verify()
+    return graph, graph.check(), t_build
+
+
+def _paper_graph(path: Path, config: Path, explicit: bool):
+    """The demo's graph: load ``path`` if it was built from the current ``config`` and gaits.
+
+    A cache (``explicit`` False) that is missing or stale is rebuilt; an explicit ``--graph``
+    that is stale is refused (the user's file is never replaced behind their back), and a
+    missing one is built there.
+    """
+    from gbmpc.graph import Graph
 
     if path.exists():
-        return Graph.load(path)
-    print(f"      building {path} from {config}")
-    graph = build_graph(GraphSpec.from_toml(config), progress=True)
-    path.parent.mkdir(parents=True, exist_ok=True)
+        graph = Graph.load(path)
+        stale = graph.stale_sources(config)
+        if not stale:
+            return graph
+        if explicit:
+            raise InputError(
+                f"stale: built from other or changed files ({'; '.join(stale)}); rebuild it "
+                "with gbmpc build, or omit --graph to use the demo's cache",
+                None,
+                path,
+            )
+        print(f"      rebuilding {path}: changed since it was built: {'; '.join(stale)}")
+    else:
+        print(f"      building {path} from {config}")
+    graph, rep, _ = _build_checked(config)
+    if not rep.ok:
+        raise InputError(f"the graph fails its checks, not saved: {rep.summary()}", None, config)
     graph.save(path)
     return graph
 
 
+def _graph_header(graph) -> str:
+    motions = ", ".join(f"{k} γ = {sg.gamma:g}" for k, sg in graph.subgraphs.items())
+    Ns = sorted({sg.N for sg in graph.subgraphs.values()})
+    return f"({motions}; N = {', '.join(map(str, Ns))})"
+
+
 def _cmd_demo(args) -> int:
-    from gbmpc import Biped
+    from gbmpc import Biped, BipedParams
     from gbmpc.scenario import PaperScenario, run_paper_scenario
 
     out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError("is not a directory (allowed: an output folder)", "--out", out)
+    config = Path(args.config) if args.config else shipped_file("configs/paper.toml")
+    graph_path = Path(args.graph) if args.graph else out / "paper_graph.npz"
+    check_target(graph_path, "graph file")
+    for name in ("summary.json", "transition.png"):
+        check_target(out / name)
+    check_real(args.rate, "--rate", 0.0, 1e6, unit="Hz")
+    from gbmpc.graph import GraphSpec
+
+    spec = GraphSpec.from_toml(config)
+    biped = Biped(BipedParams(**spec.robot)) if spec.robot else Biped()
     out.mkdir(parents=True, exist_ok=True)
-    biped = Biped()
     t0 = time.perf_counter()
-    print("[1/3] the paper's graph (stand still, slow γ = 6000, fast γ = 12000; N = 100)")
-    graph = _paper_graph(Path(args.graph), Path(args.config))
+    graph = _paper_graph(graph_path, config, explicit=bool(args.graph))
+    print(f"[1/3] the graph {graph_path} {_graph_header(graph)}")
     print(graph.check().summary())
     print(
         f"[2/3] the paper's run ({args.law} law, {args.rate:g} Hz): stand → slow → fast → "
@@ -141,8 +229,10 @@ def _cmd_demo(args) -> int:
     print("[3/3] figures, animation and summary")
     summary["files"] = res.figures(out, gif=not args.no_gif)
     summary["transition_example"] = _transition_demo(biped, out)
+    summary["files"]["transition"] = summary["transition_example"]["figure"]
+    summary["graph"]["file"] = str(graph_path)
     summary["wall_time_s"] = time.perf_counter() - t0
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     run = summary["run"]
     print(
         f"      {'FELL (' + str(run['failure']) + ')' if run['fell'] else 'walked'}: "
@@ -169,16 +259,29 @@ def _cmd_gait(args) -> int:
     from tqdm import tqdm
 
     from gbmpc import Biped
+    from gbmpc.config import load_gait_config
     from gbmpc.gait import GaitDesign, gait_for_speed, optimize_gait
+    from gbmpc.model import BipedParams
 
-    design = GaitDesign.from_toml(args.config) if args.config else GaitDesign()
+    if args.config:
+        design, params = load_gait_config(args.config)
+    else:
+        design, params = GaitDesign(), BipedParams()
+    out = check_target(Path(args.out), "gait file")
+    if args.gamma is not None:
+        check_real(args.gamma, "--gamma", 0.0, 1e6)
+    if args.seed is not None:
+        check_int(args.seed, "--seed", 0, 2**32 - 1)
     over = {
         k: getattr(args, k)
         for k in ("gamma", "profile", "cost", "seed")
         if getattr(args, k) is not None
     }
-    design = replace(design, **over)
-    biped = Biped()
+    try:
+        design = replace(design, **over)
+    except ValueError as exc:
+        raise as_input_error(exc, "command line") from exc
+    biped = Biped(params)
     t0 = time.perf_counter()
     if args.speed is not None:
         gait = gait_for_speed(biped, args.speed, design)
@@ -186,7 +289,7 @@ def _cmd_gait(args) -> int:
         budget = design.starts * (design.restarts + 1) * (design.maxfev + 1) + 4000
         with tqdm(total=budget, desc=f"gait γ={design.gamma:g}", unit="eval") as bar:
             gait = optimize_gait(biped, design, progress=bar.update)
-    out = Path(args.out)
+    gait.robot = params.to_dict()
     out.parent.mkdir(parents=True, exist_ok=True)
     gait.to_json(out)
     m = gait.metrics
@@ -211,25 +314,54 @@ def _print_graph(graph, t_build=None) -> bool:
     return bool(rep.ok)
 
 
-def _cmd_build(args) -> int:
-    from gbmpc.graph import GraphSpec, build_graph
+def _good_graph(path: Path) -> bool:
+    """True if ``path`` holds a graph that loads, verifies and passes its checks."""
+    from gbmpc.graph import Graph
 
-    spec = GraphSpec.from_toml(args.config)
-    t0 = time.perf_counter()
-    graph = build_graph(spec, workers=args.workers, cluster=args.cluster, progress=True)
-    t_build = time.perf_counter() - t0
-    out = Path(args.out)
+    try:
+        return bool(Graph.load(path).check().ok)
+    except ValueError:
+        return False
+
+
+def _cmd_build(args) -> int:
+    out = check_target(Path(args.out), "graph file")
+    if args.workers is not None:
+        check_int(args.workers, "--workers", 1, 256)
+    config = Path(args.config)
+    graph, rep, t_build = _build_checked(config, workers=args.workers, cluster=args.cluster)
+    X = np.asarray(graph.states)
+    print(f"|X| = {len(X)}, |T| = {len(graph.T)}, |E| = {len(graph.edges)}, build {t_build:.2f} s")
+    print(rep.summary())
+    if not rep.ok:
+        if not args.force:
+            print(
+                f"gbmpc: error: {config}: the graph fails its checks; {out} not written "
+                "(--force writes it, but never over a graph that passes its checks)",
+                file=sys.stderr,
+            )
+            return EXIT_INTERNAL
+        if out.exists() and _good_graph(out):
+            raise InputError(
+                "holds a graph that passes its checks; --force will not replace it with one "
+                "that fails (choose another --out)",
+                "--out",
+                out,
+            )
     out.parent.mkdir(parents=True, exist_ok=True)
     graph.save(out)
-    ok = _print_graph(graph, t_build)
     print(f"wrote {out}")
-    return 0 if ok else 1
+    return 0 if rep.ok else EXIT_INTERNAL
 
 
 def _cmd_inspect(args) -> int:
     from gbmpc.graph import Graph
 
+    if args.plot:
+        check_target(Path(args.plot), "figure")
     graph = Graph.load(args.graph)
+    if graph.sources is None:
+        print("note: the graph records no build sources: edge data not recomputed")
     ok = _print_graph(graph)
     if args.plot:
         graph.plot(args.plot)
@@ -237,17 +369,39 @@ def _cmd_inspect(args) -> int:
     return 0 if ok else 1
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (``gbmpc: error: <option>: <problem>``), status 2."""
+
+    def error(self, message):
+        print(f"gbmpc: error: {one_line(message)} (see gbmpc {self._sub()}--help)", file=sys.stderr)
+        raise SystemExit(EXIT_USAGE)
+
+    def _sub(self) -> str:
+        parts = self.prog.split()
+        return " ".join(parts[1:]) + " " if len(parts) > 1 else ""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="gbmpc", description="Graph-based MPC of a planar biped")
-    sub = ap.add_subparsers(dest="command", required=True)
+    ap = _Parser(prog="gbmpc", description="Graph-based MPC of a planar biped")
+    ap.add_argument("--debug", action="store_true", help="print tracebacks of failures")
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("info", help="robot parameters and versions")
     p.set_defaults(func=_cmd_info)
     p = sub.add_parser("demo", help="end-to-end demonstration; writes figures and a summary")
     p.add_argument("--out", default="out", help="output folder (created)")
     p.add_argument("--no-gif", action="store_true", help="skip the GIF animation")
-    p.add_argument("--graph", default="graphs/paper.npz", help="graph file (built if missing)")
+    p.add_argument(
+        "--graph",
+        default=None,
+        help="graph file (built if missing, refused if built from other files); default: "
+        "OUT/paper_graph.npz, rebuilt when the config or a gait file changed",
+    )
     p.add_argument("--strict", action="store_true", help="exit with status 3 if the robot falls")
-    p.add_argument("--config", default="configs/paper.toml", help="graph spec to build from")
+    p.add_argument(
+        "--config",
+        default=None,
+        help="graph spec to build from (default: the shipped configs/paper.toml)",
+    )
     p.add_argument(
         "--law",
         default="reanchor",
@@ -271,17 +425,62 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output .npz path")
     p.add_argument("--workers", type=int, default=None, help="local process pool size")
     p.add_argument("--cluster", default=None, help="Dask scheduler address")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write a graph that fails its checks (never over one that passes)",
+    )
     p.set_defaults(func=_cmd_build)
     p = sub.add_parser("inspect", help="load a graph and print its checks")
     p.add_argument("graph", help=".npz written by gbmpc build")
     p.add_argument("--plot", help="write the Fig. 5 analogue to this PNG")
     p.set_defaults(func=_cmd_inspect)
+    for p in sub.choices.values():
+        p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="tracebacks")
     return ap
 
 
+def _user_message(exc: BaseException) -> str | None:
+    """The one-line message of a user error, or None for an internal failure."""
+    from gbmpc.gait import InfeasibleGaitError
+
+    if isinstance(exc, InfeasibleGaitError):
+        return (
+            f"{one_line(exc)} (the constraints, e.g. torque_limit or cop_margin, may be "
+            "tighter than any gait allows)"
+        )
+    if isinstance(exc, ValueError):  # InputError and the library's named ValueErrors
+        return one_line(exc)
+    if isinstance(exc, OSError) and exc.filename is not None:
+        return f"{exc.filename}: {exc.strerror or one_line(exc)}"
+    return None
+
+
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    """Run the command line; returns the exit status (0 ok, 1 internal, 2 user error, 130)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    try:
+        args = build_parser().parse_args(argv)
+        return int(args.func(args) or 0)
+    except SystemExit as exc:  # argparse: --help (0) or a usage error (2, already printed)
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    except KeyboardInterrupt:
+        print("gbmpc: interrupted; outputs left as they were", file=sys.stderr)
+        return EXIT_INTERRUPT
+    except Exception as exc:
+        msg = _user_message(exc)
+        if debug:
+            traceback.print_exc()
+        if msg is not None:
+            print(f"gbmpc: error: {msg}", file=sys.stderr)
+            return EXIT_USAGE
+        print(
+            f"gbmpc: internal error: {type(exc).__name__}: {one_line(exc)} (run with --debug "
+            "for the traceback and report it)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -26,6 +26,8 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
+from gbmpc.validation import check_impact, check_mode, check_vector  # noqa: F401 (re-export)
+
 __all__ = [
     "BipedParams",
     "Biped",
@@ -79,62 +81,8 @@ def mirror(x: np.ndarray) -> np.ndarray:
     raise ValueError(f"mirror: last axis must have length 5 or 10, got shape {x.shape}")
 
 
-def check_mode(mode: str, name: str = "mode") -> str:
-    """Return ``mode`` if it is ``"L"`` or ``"R"``, else raise ValueError naming ``name``."""
-    if mode not in MODES:
-        raise ValueError(f"{name} must be 'L' or 'R', got {mode!r}")
-    return mode
-
-
-def check_impact(kind: str, name: str = "kind") -> str:
-    """Return ``kind`` if it is ``"LR"`` or ``"RL"``, else raise ValueError naming ``name``."""
-    if kind not in IMPACTS:
-        raise ValueError(f"{name} must be 'LR' or 'RL', got {kind!r}")
-    return kind
-
-
-def check_vector(x, name: str, n: int | tuple[int, ...], batch: bool = False) -> np.ndarray:
-    """Validate a real vector argument.
-
-    Parameters
-    ----------
-    x : array_like
-        The value.
-    name : str
-        Argument name used in the error message.
-    n : int or tuple of int
-        Allowed length(s) of the last axis.
-    batch : bool
-        If True, accept shape (n,) or (k, n); else only (n,).
-
-    Returns
-    -------
-    numpy.ndarray
-        ``x`` as a float array.
-
-    Raises
-    ------
-    ValueError
-        If the shape is wrong or any entry is not finite.
-    """
-    if type(x) is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.shape[0] == n:
-        s = float(x @ x)  # NaN or inf if any entry is; a cheap check for the hot path
-        if s == s and s != np.inf:
-            return x
-    sizes = (n,) if isinstance(n, int) else tuple(n)
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real array, got {type(x).__name__}") from exc
-    ok_ndim = a.ndim in ((1, 2) if batch else (1,))
-    if not ok_ndim or a.shape[-1] not in sizes:
-        want = " or ".join(f"({s},)" for s in sizes)
-        if batch:
-            want += " or (k, n)"
-        raise ValueError(f"{name} must have shape {want}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be finite, got {a}")
-    return a
+# check_mode, check_impact and check_vector live in gbmpc.validation (one validator for the
+# whole package); imported here so that ``gbmpc.model.check_vector`` keeps working.
 
 
 @dataclass(frozen=True)
@@ -181,15 +129,19 @@ class BipedParams:
     gravity: float = 9.81
 
     def __post_init__(self) -> None:
-        for name in ("m_body", "m_thigh", "m_shank", "l_body", "l_thigh", "l_shank", "gravity"):
-            _require(name, getattr(self, name), lo=0.0, lo_open=True)
+        # upper limits keep every derived quantity finite (a 1e160 m leg overflows)
+        for name in ("m_body", "m_thigh", "m_shank"):
+            _require(name, getattr(self, name), lo=0.0, hi=1e4, lo_open=True)
+        for name in ("l_body", "l_thigh", "l_shank"):
+            _require(name, getattr(self, name), lo=0.0, hi=100.0, lo_open=True)
+        _require("gravity", self.gravity, lo=0.0, hi=1e3, lo_open=True)
         for name in ("c_body", "c_thigh", "c_shank"):
             _require(name, getattr(self, name), lo=0.0, hi=1.0, lo_open=True, hi_open=True)
         for name in ("I_body", "I_thigh", "I_shank"):
             if getattr(self, name) is not None:
-                _require(name, getattr(self, name), lo=0.0, lo_open=True)
+                _require(name, getattr(self, name), lo=0.0, hi=1e6, lo_open=True)
         for name in ("foot_toe", "foot_heel", "ankle_height"):
-            _require(name, getattr(self, name), lo=0.0)
+            _require(name, getattr(self, name), lo=0.0, hi=100.0)
         if self.foot_toe + self.foot_heel <= 0.0:
             raise ValueError("foot_toe + foot_heel must be > 0 (the foot needs a support length)")
 

@@ -70,6 +70,14 @@ MEASURED: dict[str, float] = {
 
 
 # ---------------------------------------------------------------------------- validation
+#: Allowed transition times of an edge [s]: below 1 µs the cubic's coefficients (∝ 1/h³)
+#: leave the float range for ordinary states; no motion lasts 10⁶ s.
+H_MIN = 1e-6
+H_MAX = 1e6
+#: Largest allowed |entry| of a state (rad, rad/s) given to the edge functions.
+STATE_MAX = 1e6
+
+
 def _as_edges(x0, x1, h, positive_h: bool = True):
     """Validate and broadcast an edge batch.
 
@@ -78,6 +86,8 @@ def _as_edges(x0, x1, h, positive_h: bool = True):
     """
     x0 = check_vector(x0, "x0", 10, batch=True)
     x1 = check_vector(x1, "x1", 10, batch=True)
+    if isinstance(h, str | bytes | bool) or np.iscomplexobj(h):
+        raise ValueError(f"h must be a real scalar or (k,) array, got {type(h).__name__}")
     try:
         h_arr = np.asarray(h, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -86,8 +96,15 @@ def _as_edges(x0, x1, h, positive_h: bool = True):
         raise ValueError(f"h must be a scalar or have shape (k,), got {h_arr.shape}")
     if not np.all(np.isfinite(h_arr)):
         raise ValueError(f"h must be finite, got {h_arr}")
-    if positive_h and np.any(h_arr <= 0.0):
-        raise ValueError(f"h must be > 0 (transition time [s]), got {h_arr}")
+    if positive_h and np.any((h_arr < H_MIN) | (h_arr > H_MAX)):
+        raise ValueError(
+            f"h must be a transition time in [{H_MIN:g}, {H_MAX:g}] s (allowed: "
+            f"[{H_MIN:g}, {H_MAX:g}]), got {h_arr}"
+        )
+    for nm, a in (("x0", x0), ("x1", x1)):
+        big = float(a @ a) > STATE_MAX**2 if a.ndim == 1 else np.max(np.abs(a), initial=0.0)
+        if big is True or (big is not False and big > STATE_MAX):
+            raise ValueError(f"{nm} entries must satisfy |x| <= {STATE_MAX:g} (allowed range)")
     batched = x0.ndim == 2 or x1.ndim == 2 or h_arr.ndim == 1
     sizes = {a.shape[0] for a in (x0, x1) if a.ndim == 2}
     if h_arr.ndim == 1:
@@ -116,7 +133,7 @@ def _mode_groups(mode, k: int):
     except Exception as exc:  # pragma: no cover - defensive
         raise ValueError(f"mode must be 'L', 'R' or an array of them, got {mode!r}") from exc
     if m.ndim == 0:
-        return _mode_groups(str(m.item()) if m.dtype.kind in "UO" else m.item(), k)
+        raise ValueError(f"mode must be 'L', 'R' or an array of {k} of them, got {mode!r}")
     if m.ndim != 1 or m.shape[0] != k:
         raise ValueError(f"mode must be 'L', 'R' or an array of {k} of them, got shape {m.shape}")
     m = m.astype(object)
@@ -220,12 +237,14 @@ def cubic(x0, x1, h, t):
     """
     x0, x1, h, batched = _as_edges(x0, x1, h)
     k = h.shape[0]
+    if isinstance(t, str | bytes) or np.iscomplexobj(t):
+        raise ValueError(f"t must be real, got {type(t).__name__}")
     try:
         t_arr = np.asarray(t, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"t must be real, got {type(t).__name__}") from exc
-    if not np.all(np.isfinite(t_arr)):
-        raise ValueError(f"t must be finite, got {t_arr}")
+    if not np.all(np.isfinite(t_arr)) or np.any(np.abs(t_arr) > H_MAX):
+        raise ValueError(f"t must be finite times in [-{H_MAX:g}, {H_MAX:g}] s, got {t_arr}")
     if t_arr.ndim == 0:
         tt = np.broadcast_to(t_arr, (k, 1))
     elif t_arr.ndim == 1:

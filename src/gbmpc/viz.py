@@ -44,10 +44,14 @@ def _plt():
 def _finish(fig, path):
     if path is None:
         return fig
+    from gbmpc.fileio import atomic_path
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    _plt().close(fig)
+    try:
+        with atomic_path(path, "figure") as tmp:  # temp file + os.replace: never half-written
+            fig.savefig(tmp, dpi=110, bbox_inches="tight", format=path.suffix[1:] or "png")
+    finally:
+        _plt().close(fig)
     return path
 
 
@@ -212,10 +216,14 @@ def animate_trajectory(traj, path, biped, fps=25, motions=None, max_frames=400):
         return [*artists, trail, text]
 
     anim = FuncAnimation(fig, frame, frames=len(idx), blit=False)
+    from gbmpc.fileio import atomic_path
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(path, writer=PillowWriter(fps=fps))
-    plt.close(fig)
+    try:
+        with atomic_path(path, "animation") as tmp:
+            anim.save(tmp, writer=PillowWriter(fps=fps))
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -7,10 +7,22 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from gbmpc import constraints as cons
+from gbmpc import validation as val
 
 __all__ = ["GaitDesign", "InfeasibleGaitError", "PROFILES", "COSTS"]
 
 PROFILES = ("paper", "physical")
+#: Allowed ranges of the integer settings (sizes bound the memory and time of one run).
+LIMITS = {
+    "starts": (1, 1000),
+    "restarts": (0, 100),
+    "maxfev": (1, 10**6),
+    "grid": (4, 4096),
+    "slsqp_maxiter": (1, 10**5),
+    "seed": (0, 2**32 - 1),
+}
+#: Largest allowed speed weight γ (the shipped sweep reaches 20 000).
+GAMMA_MAX = 1e6
 COSTS = ("exact", "midpoint")
 
 
@@ -19,16 +31,7 @@ class InfeasibleGaitError(RuntimeError):
 
 
 def _real(name, v, lo=None, hi=None, lo_open=False):
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise ValueError(f"GaitDesign.{name} must be a real number, got {v!r}")
-    v = float(v)
-    if not np.isfinite(v):
-        raise ValueError(f"GaitDesign.{name} must be finite, got {v!r}")
-    if lo is not None and (v <= lo if lo_open else v < lo):
-        raise ValueError(f"GaitDesign.{name} must be {'>' if lo_open else '>='} {lo:g}, got {v!r}")
-    if hi is not None and v > hi:
-        raise ValueError(f"GaitDesign.{name} must be <= {hi:g}, got {v!r}")
-    return v
+    return val.check_real(v, f"GaitDesign.{name}", lo, hi, lo_open)
 
 
 def _pair(name, v):
@@ -155,11 +158,16 @@ class GaitDesign:
         for nm in ("knee_min", "hip_min", "knee_height_min", "lift_min", "landing_min"):
             _real(nm, getattr(self, nm))
         _real("impulse_min", self.impulse_min, lo=0.0)
-        if len(tuple(self.torque_limit)) != 3:
-            raise ValueError("GaitDesign.torque_limit must be (hip, knee, ankle) limits")
+        if not isinstance(self.torque_limit, tuple | list) or len(self.torque_limit) != 3:
+            raise ValueError(
+                "GaitDesign.torque_limit must be a list of 3 limits [hip, knee, ankle] in N m "
+                f"(allowed: each > 0), got {self.torque_limit!r}"
+            )
         for v in self.torque_limit:
             _real("torque_limit", v, lo=0.0, lo_open=True)
-        _real("cop_margin", self.cop_margin, lo=0.0)
+        # CoP margin: inside heel and toe, so below half the Table I foot (0.15 m; the robot's
+        # own foot is checked by check_robot)
+        _real("cop_margin", self.cop_margin, lo=0.0, hi=0.149)
         if self.R is not None:
             if len(tuple(self.R)) != 6:
                 raise ValueError("GaitDesign.R must be the 6 diagonal weights of R or None")
@@ -173,19 +181,30 @@ class GaitDesign:
                 f"GaitDesign: the guess needs T1 < T, got guess_T1 = {gT1:g} >= guess_T = {gT:g}"
             )
         _real("guess_hip", self.guess_hip, lo=0.2, hi=0.8)
-        for nm in ("starts", "maxfev", "grid", "slsqp_maxiter"):
-            v = getattr(self, nm)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"GaitDesign.{nm} must be a positive integer, got {v!r}")
-        if self.grid < 4:
-            raise ValueError(f"GaitDesign.grid must be >= 4, got {self.grid!r}")
-        if isinstance(self.restarts, bool) or not isinstance(self.restarts, int):
-            raise ValueError(f"GaitDesign.restarts must be an integer >= 0, got {self.restarts!r}")
-        if self.restarts < 0:
-            raise ValueError(f"GaitDesign.restarts must be >= 0, got {self.restarts!r}")
+        for nm, (lo, hi) in LIMITS.items():
+            val.check_int(getattr(self, nm), f"GaitDesign.{nm}", lo, hi)
+        if self.gamma > GAMMA_MAX:
+            raise ValueError(
+                f"GaitDesign.gamma must be <= {GAMMA_MAX:g} (allowed: [0, 1e6]), got {self.gamma!r}"
+            )
+        val.check_bool(self.refine, "GaitDesign.refine")
         _real("penalty", self.penalty, lo=0.0, lo_open=True)
         _real("safety", self.safety, lo=0.0)
         _real("slsqp_ftol", self.slsqp_ftol, lo=0.0, lo_open=True)
+
+    def check_robot(self, params) -> None:
+        """Refuse settings this robot cannot meet (CoP margin wider than half its foot)."""
+        half = 0.5 * (params.foot_toe + params.foot_heel)
+        if self.cop_margin >= half:
+            raise ValueError(
+                f"GaitDesign.cop_margin must be < half the foot length {half:g} m (allowed: "
+                f"[0, {half:g})), got {self.cop_margin!r}"
+            )
+        if self.clearance >= params.leg_length:
+            raise ValueError(
+                f"GaitDesign.clearance must be < the leg length {params.leg_length:g} m, "
+                f"got {self.clearance!r}"
+            )
 
     @property
     def objective(self) -> str:

@@ -3,17 +3,39 @@
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from gbmpc import constraints as cons
+from gbmpc import validation as val
+from gbmpc.fileio import atomic_write_text
+from gbmpc.validation import InputError
 
 __all__ = ["Gait", "Waypoint", "SCHEMA", "WAYPOINTS", "NZ"]
 
 SCHEMA = "gbmpc.gait/1"
 WAYPOINTS = ("a", "b", "c", "d", "e", "f")
 NZ = 21
+#: Largest allowed speed weight γ (the shipped γ sweep reaches 20 000).
+GAMMA_MAX = 1e6
+_DOC_KEYS = (
+    "schema",
+    "kind",
+    "gamma",
+    "profile",
+    "cost",
+    "T1",
+    "T",
+    "waypoints",
+    "metrics",
+    "history",
+    "design",
+    "robot",
+    "sources",
+)
 
 
 @dataclass
@@ -55,6 +77,9 @@ class Gait:
     kind : {"walk", "stand"}
     design : dict or None
         The :class:`GaitDesign` as a dict.
+    robot : dict or None
+        The robot (:class:`gbmpc.model.BipedParams` as a dict) the gait was designed for
+        (None: not recorded, Table I assumed); a graph refuses a gait of another robot.
     """
 
     gamma: float
@@ -67,6 +92,7 @@ class Gait:
     history: list = field(default_factory=list)
     kind: str = "walk"
     design: dict | None = None
+    robot: dict | None = None
 
     # ---- convenience
     def x(self, name: str) -> np.ndarray:
@@ -146,6 +172,12 @@ class Gait:
 
     # ---- JSON
     def to_dict(self) -> dict:
+        d = self._to_dict()
+        if self.robot is not None:
+            d["robot"] = _jsonable(self.robot)
+        return d
+
+    def _to_dict(self) -> dict:
         return {
             "schema": SCHEMA,
             "kind": self.kind,
@@ -164,44 +196,129 @@ class Gait:
         }
 
     def to_json(self, path=None, indent: int | None = 1) -> str:
-        """Serialise in the schema ``gbmpc.gait/1`` (exact round trip); write to ``path``."""
+        """Serialise in the schema ``gbmpc.gait/1`` (exact round trip); write to ``path``
+        atomically (temporary file in the same folder, then ``os.replace``)."""
         s = json.dumps(self.to_dict(), indent=indent, allow_nan=False)
         if path is not None:
-            with open(path, "w") as fh:
-                fh.write(s + "\n")
+            atomic_write_text(path, s + "\n", what="gait file")
         return s
 
     @classmethod
-    def from_dict(cls, d: dict) -> Gait:
+    def from_dict(cls, d: dict, where: str | None = None) -> Gait:
+        """Build from a ``gbmpc.gait/1`` document, validating every field.
+
+        Raises
+        ------
+        InputError (a ValueError)
+            Naming ``where`` (the file, if any) and the offending key.
+        """
+        try:
+            return cls._from_dict(d)
+        except InputError as exc:
+            if where is not None:
+                exc.at(where)
+            raise
+        except ValueError as exc:
+            raise InputError(str(exc), None, where) from exc
+
+    @classmethod
+    def _from_dict(cls, d) -> Gait:
+        if not isinstance(d, dict):
+            raise InputError(f"must be a JSON object (schema {SCHEMA}), got {type(d).__name__}")
         if d.get("schema") != SCHEMA:
-            raise ValueError(f"not a {SCHEMA} document (schema = {d.get('schema')!r})")
+            raise InputError(f"must be {SCHEMA!r}, got {d.get('schema')!r}", "schema")
+        val.check_keys(d, None, _DOC_KEYS, ("gamma", "profile", "cost", "T1", "T", "waypoints"))
+        kind = val.check_choice(d.get("kind", "walk"), "kind", ("walk", "stand"))
+        gamma = val.check_real(d["gamma"], "gamma", 0.0, GAMMA_MAX)
+        profile = val.check_choice(d["profile"], "profile", ("physical", "paper"))
+        cost = val.check_choice(d["cost"], "cost", ("exact", "midpoint"))
+        T1 = val.check_real(d["T1"], "T1", 0.0, lo_open=True, hi=1e3, unit="s")
+        T = val.check_real(d["T"], "T", 0.0, lo_open=True, hi=1e3, unit="s")
+        if kind == "walk" and not T1 < T:
+            raise InputError(f"must be < T = {T:g} s (allowed: (0, T)), got {T1!r}", "T1")
+        raw = d["waypoints"]
+        names = ("a",) if kind == "stand" else WAYPOINTS
+        val.check_keys(raw, None, names, names, table="waypoints")
         wps = {}
-        for k, w in d["waypoints"].items():
-            q, qd = np.array(w["q"], dtype=float), np.array(w["qd"], dtype=float)
-            if q.shape != (5,) or qd.shape != (5,) or w["mode"] not in ("L", "R"):
-                raise ValueError(f"waypoint {k!r}: need q, qd of 5 floats and mode 'L' or 'R'")
-            wps[k] = Waypoint(q, qd, w["mode"])
+        for k in names:
+            w = val.check_keys(
+                raw[k], None, ("q", "qd", "mode"), ("q", "qd", "mode"), table=f"waypoints.{k}"
+            )
+            q = val.check_vector(w["q"], f"waypoints.{k}.q", 5)
+            qd = val.check_vector(w["qd"], f"waypoints.{k}.qd", 5)
+            mode = val.check_mode(w["mode"], f"waypoints.{k}.mode")
+            wps[k] = Waypoint(np.array(q, dtype=float), np.array(qd, dtype=float), mode)
+        if kind == "walk":
+            modes = [wps[k].mode for k in WAYPOINTS]
+            if modes != ["L", "L", "L", "R", "R", "R"]:
+                raise InputError(
+                    f"modes must be L, L, L, R, R, R for a..f, got {modes}", "waypoints"
+                )
+        metrics, history, design = d.get("metrics", {}), d.get("history", []), d.get("design")
+        if not isinstance(metrics, dict):
+            raise InputError("must be an object", "metrics")
+        if not isinstance(history, list):
+            raise InputError("must be a list", "history")
+        if design is not None and not isinstance(design, dict):
+            raise InputError("must be an object or null", "design")
+        robot = d.get("robot")
+        if robot is not None:
+            from gbmpc.model import BipedParams
+
+            known = tuple(BipedParams.__dataclass_fields__)
+            val.check_keys(robot, None, known, table="robot")
+            try:
+                BipedParams(**robot)
+            except ValueError as exc:
+                raise InputError(str(exc), "robot") from exc
         return cls(
-            gamma=float(d["gamma"]),
-            profile=d["profile"],
-            cost=d["cost"],
-            T1=float(d["T1"]),
-            T=float(d["T"]),
+            gamma=gamma,
+            profile=profile,
+            cost=cost,
+            T1=T1,
+            T=T,
             waypoints=wps,
-            metrics=d.get("metrics", {}),
-            history=d.get("history", []),
-            kind=d.get("kind", "walk"),
-            design=d.get("design"),
+            metrics=metrics,
+            history=history,
+            kind=kind,
+            design=design,
+            robot=None if robot is None else dict(robot),
         )
 
     @classmethod
-    def from_json(cls, s: str) -> Gait:
-        """Parse a JSON string, or read a file if ``s`` is a path."""
-        text = s
-        if not s.lstrip().startswith("{"):
-            with open(s) as fh:
-                text = fh.read()
-        return cls.from_dict(json.loads(text))
+    def from_json(cls, path) -> Gait:
+        """Read a gait JSON file (a path; for JSON text use :meth:`from_json_text`).
+
+        Raises
+        ------
+        InputError (a ValueError)
+            The file is missing, not a regular file, not JSON or not a valid gait; the message
+            names the file and the key.
+        """
+        if not isinstance(path, str | os.PathLike):
+            raise InputError(
+                f"must be a file path, got {type(path).__name__}", "path", "Gait.from_json"
+            )
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            msg = getattr(exc, "strerror", None) or str(exc)
+            raise InputError(f"cannot read gait file: {msg}", None, p) from exc
+        return cls.from_json_text(text, where=str(p))
+
+    @classmethod
+    def from_json_text(cls, text: str, where: str | None = None) -> Gait:
+        """Parse a gait from JSON text (schema ``gbmpc.gait/1``)."""
+        if not isinstance(text, str):
+            raise InputError(
+                f"must be a str, got {type(text).__name__}", "text", where or "Gait.from_json_text"
+            )
+        try:
+            d = json.loads(text)
+        except (json.JSONDecodeError, RecursionError) as exc:
+            raise InputError(f"not valid JSON ({exc})", None, where or "gait JSON") from exc
+        return cls.from_dict(d, where=where or "gait JSON")
 
     def __eq__(self, other) -> bool:
         return isinstance(other, Gait) and self.to_dict() == other.to_dict()

@@ -28,7 +28,7 @@ import numpy as np
 
 from gbmpc.graph.dp import SortedEdges, solve_dp
 from gbmpc.graph.edges import EdgeSet, check_impact_structure
-from gbmpc.graph.io import Graph, GraphSpec, load_gait_waypoints
+from gbmpc.graph.io import Graph, GraphSpec, load_gait_waypoints, source_hashes
 
 __all__ = ["candidate_edges", "build_edges", "build_graph", "evaluate_chunk"]
 
@@ -294,15 +294,17 @@ def build_graph(
     Profile "physical" drops non-impact edges whose contact margins fail (``mu``, foot
     length), except the forced stand-still self-loops.
     """
-    from gbmpc.model import Biped
+    from gbmpc.model import Biped, BipedParams
 
-    biped = biped if biped is not None else Biped()
+    if biped is None:
+        biped = Biped(BipedParams(**spec.robot)) if spec.robot else Biped()
     states, modes, kinds, labels, names = [], [], [], [], []
     impacts, loops, times = [], [], set()
     for m in spec.motions:
         base = len(states)
         if m.gait is not None:
             g = load_gait_waypoints(spec.gait_path(m))
+            check_gait_agrees(spec, m, g, biped.params)
             states += list(g.states)
             modes += list(g.modes)
             kinds += list(g.kinds)
@@ -371,4 +373,33 @@ def build_graph(
         edges=E,
         subgraphs=subs,
         spec=spec,
+        sources=source_hashes(spec),
     )
+
+
+def check_gait_agrees(spec: GraphSpec, motion, gait, params) -> None:
+    """Refuse a gait file whose γ, profile or robot disagree with the graph config.
+
+    γ of a motion is defined once: the graph config's ``gamma`` must equal the γ the gait
+    was designed for (when the file records one); likewise the profile and the robot.
+    """
+    path = spec.gait_path(motion)
+    if gait.gamma is not None and gait.gamma != motion.gamma:
+        raise ValueError(
+            f"{path}: gamma: the gait file has gamma = {gait.gamma:g} but the graph config's "
+            f"motion {motion.name!r} has gamma = {motion.gamma:g} (they must agree)"
+        )
+    if gait.profile is not None and gait.profile != spec.profile:
+        raise ValueError(
+            f"{path}: profile: the gait file has profile = {gait.profile!r} but the graph "
+            f"config has profile = {spec.profile!r} (they must agree)"
+        )
+    if gait.robot is not None:
+        mine = params.to_dict()
+        diff = sorted(k for k in set(mine) | set(gait.robot) if gait.robot.get(k) != mine.get(k))
+        if diff:
+            k = diff[0]
+            raise ValueError(
+                f"{path}: robot.{k}: the gait file's robot has {k} = {gait.robot.get(k)!r} but "
+                f"the graph's robot has {k} = {mine.get(k)!r} (they must agree)"
+            )

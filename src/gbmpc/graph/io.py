@@ -24,8 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+from gbmpc.fileio import atomic_write_bytes, read_toml, sha256_file
 from gbmpc.graph.dp import Subgraph
 from gbmpc.graph.edges import KINDS, EdgeSet, check_impact_structure
+from gbmpc.validation import as_input_error, check_int, check_keys, check_real
 
 __all__ = [
     "SCHEMA",
@@ -35,6 +37,8 @@ __all__ = [
     "MotionSpec",
     "GaitWaypoints",
     "load_gait_waypoints",
+    "SPEC_LIMITS",
+    "source_hashes",
 ]
 
 #: Schema version string of graph files.
@@ -74,6 +78,10 @@ class GaitWaypoints:
     names: tuple[str, ...] = _GAIT_KEYS
     kinds: tuple[str, ...] = _GAIT_KINDS
     kind: str = "walk"
+    #: γ, profile and robot (BipedParams dict) recorded in the file (None: not recorded).
+    gamma: float | None = None
+    profile: str | None = None
+    robot: dict | None = None
 
     @property
     def times(self) -> tuple[float, ...]:
@@ -112,9 +120,21 @@ def load_gait_waypoints(path) -> GaitWaypoints:
     """
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         raise ValueError(f"cannot read gait file {path}: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ValueError(f"gait file {path}: must be a JSON object (schema {GAIT_SCHEMA!r})")
+    rec = {}
+    g = data.get("gamma")
+    if g is not None:
+        if isinstance(g, bool) or not isinstance(g, int | float) or not math.isfinite(g):
+            raise ValueError(f"gait file {path}: gamma must be a finite number, got {g!r}")
+        rec["gamma"] = float(g)
+    if isinstance(data.get("profile"), str):
+        rec["profile"] = data["profile"]
+    if isinstance(data.get("robot"), dict):
+        rec["robot"] = dict(data["robot"])
     if not isinstance(data, dict) or data.get("schema") != GAIT_SCHEMA:
         got = data.get("schema") if isinstance(data, dict) else None
         raise ValueError(f"gait file {path}: schema must be {GAIT_SCHEMA!r}, got {got!r}")
@@ -139,7 +159,14 @@ def load_gait_waypoints(path) -> GaitWaypoints:
         if isinstance(T, bool) or not isinstance(T, int | float) or not 0 < T < math.inf:
             raise ValueError(f"gait file {path}: T must be a finite number > 0, got {T!r}")
         return GaitWaypoints(
-            np.asarray(states), tuple(modes), float(T), float(T), ("a",), ("regular",), "stand"
+            np.asarray(states),
+            tuple(modes),
+            float(T),
+            float(T),
+            ("a",),
+            ("regular",),
+            "stand",
+            **rec,
         )
     if len(set(modes[:3])) != 1 or len(set(modes[3:])) != 1 or modes[0] == modes[3]:
         raise ValueError(
@@ -152,7 +179,7 @@ def load_gait_waypoints(path) -> GaitWaypoints:
             raise ValueError(f"gait file {path}: {k} must be a finite number, got {v!r}")
     if not 0.0 < T1 < T:
         raise ValueError(f"gait file {path}: need 0 < T1 < T, got T1={T1}, T={T}")
-    return GaitWaypoints(np.asarray(states), tuple(modes), float(T1), float(T))
+    return GaitWaypoints(np.asarray(states), tuple(modes), float(T1), float(T), **rec)
 
 
 # ----------------------------------------------------------------------------------------
@@ -189,6 +216,12 @@ class GraphSpec:
         between samples, so this sets speed, not the verdict; 16 is the fastest).
     margin_samples : int ≥ 2 — samples of the contact margins per edge.
     exact_nodes : int ≥ 1 — quadrature nodes of the exact cost.
+    robot : dict or None — fields of :class:`gbmpc.model.BipedParams` (the ``[robot]`` table;
+        None = Table I); ``build_graph`` uses it when no biped is given.
+
+    Size limits (:data:`SPEC_LIMITS`): N ≤ 10000, ≤ 100 motions, ≤ 10000 extra waypoints,
+    samples and margin_samples ≤ 1000, exact_nodes ≤ 64; 0 ≤ γ ≤ 1e6; stand_still_h in
+    [1e-3, 100] s; mu in (0, 10].
     base_dir : str — directory relative gait paths are resolved against (TOML's directory).
     """
 
@@ -203,12 +236,15 @@ class GraphSpec:
     samples: int = 16
     margin_samples: int = 5
     exact_nodes: int = 8
+    robot: dict | None = None
     base_dir: str = "."
 
     def __post_init__(self) -> None:
         ms = self.motions
         if not isinstance(ms, tuple | list) or not ms:
             raise ValueError("GraphSpec.motions must be a non-empty list of motions")
+        if len(ms) > SPEC_LIMITS["motions"]:
+            raise ValueError(f"GraphSpec.motions: at most {SPEC_LIMITS['motions']} motions")
         out = []
         for i, m in enumerate(ms):
             out.append(_motion(m, f"GraphSpec.motions[{i}]"))
@@ -217,29 +253,43 @@ class GraphSpec:
         if dup:
             raise ValueError(f"GraphSpec.motions: duplicate name(s) {dup}")
         object.__setattr__(self, "motions", tuple(out))
-        object.__setattr__(self, "N", _int(self.N, "GraphSpec.N", 1))
-        object.__setattr__(self, "samples", _int(self.samples, "GraphSpec.samples", 2))
-        object.__setattr__(
-            self, "margin_samples", _int(self.margin_samples, "GraphSpec.margin_samples", 2)
-        )
-        object.__setattr__(self, "exact_nodes", _int(self.exact_nodes, "GraphSpec.exact_nodes", 1))
+        for name, lo in (("N", 1), ("samples", 2), ("margin_samples", 2), ("exact_nodes", 1)):
+            v = check_int(getattr(self, name), f"GraphSpec.{name}", lo, SPEC_LIMITS[name])
+            object.__setattr__(self, name, v)
         if self.profile not in ("paper", "physical"):
             raise ValueError(
                 f"GraphSpec.profile must be 'paper' or 'physical', got {self.profile!r}"
             )
         if self.cost not in ("midpoint", "exact"):
             raise ValueError(f"GraphSpec.cost must be 'midpoint' or 'exact', got {self.cost!r}")
-        for name in ("stand_still_h", "mu"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise ValueError(f"GraphSpec.{name} must be a finite number, got {v!r}")
-            if v <= 0:
-                raise ValueError(f"GraphSpec.{name} must be > 0, got {v!r}")
-            object.__setattr__(self, name, float(v))
+        h = check_real(self.stand_still_h, "GraphSpec.stand_still_h", 1e-3, 100.0, unit="s")
+        object.__setattr__(self, "stand_still_h", h)
+        object.__setattr__(self, "mu", check_real(self.mu, "GraphSpec.mu", 0.0, 10.0, True))
+        if self.robot is not None:
+            from gbmpc.model import BipedParams
+
+            if not isinstance(self.robot, dict):
+                raise ValueError("GraphSpec.robot must be a table of BipedParams fields")
+            known = {f.name for f in fields(BipedParams)}
+            unknown = sorted(set(self.robot) - known)
+            if unknown:
+                raise ValueError(
+                    f"GraphSpec.robot: unknown key(s) {', '.join(unknown)} (allowed: "
+                    f"{', '.join(sorted(known))})"
+                )
+            try:
+                BipedParams(**self.robot)
+            except ValueError as exc:
+                raise ValueError(f"GraphSpec.robot.{exc}") from exc
+            object.__setattr__(self, "robot", dict(sorted(self.robot.items())))
         object.__setattr__(self, "R", _R(self.R))
         wps = self.extra_waypoints
         if not isinstance(wps, tuple | list):
             raise ValueError("GraphSpec.extra_waypoints must be a list of waypoints")
+        if len(wps) > SPEC_LIMITS["extra_waypoints"]:
+            raise ValueError(
+                f"GraphSpec.extra_waypoints: at most {SPEC_LIMITS['extra_waypoints']} waypoints"
+            )
         object.__setattr__(
             self,
             "extra_waypoints",
@@ -267,14 +317,22 @@ class GraphSpec:
 
     @classmethod
     def from_toml(cls, path) -> GraphSpec:
-        """Load a TOML file; relative gait paths resolve against the file's directory."""
+        """Load a TOML file; relative gait paths resolve against the file's directory.
+
+        Raises
+        ------
+        InputError (a ValueError)
+            ``"<file>: <key>: <problem>"`` for an unreadable file, malformed TOML, unknown or
+            missing keys, wrong types and values out of range.
+        """
         path = Path(path)
+        d = read_toml(path, "graph config")
+        known = tuple(f.name for f in fields(cls) if f.name != "base_dir")
+        check_keys(d, str(path), known, ("motions",))
         try:
-            with path.open("rb") as fh:
-                d = tomllib.load(fh)
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ValueError(f"cannot read graph spec {path}: {exc}") from exc
-        return cls.from_dict(d, base_dir=path.parent)
+            return cls.from_dict(d, base_dir=path.parent)
+        except (TypeError, ValueError) as exc:
+            raise as_input_error(exc, path) from exc
 
     @classmethod
     def loads(cls, text: str, base_dir: str = ".") -> GraphSpec:
@@ -299,8 +357,9 @@ class GraphSpec:
             elif f.name == "R":
                 v = None if v is None else [list(r) for r in v]
             d[f.name] = v
-        if d["R"] is None:
-            del d["R"]
+        for k in ("R", "robot"):
+            if d[k] is None:
+                del d[k]
         return d
 
     def to_json(self) -> str:
@@ -316,6 +375,19 @@ class GraphSpec:
     def gait_path(self, motion: MotionSpec) -> Path:
         p = Path(motion.gait)
         return p if p.is_absolute() else Path(self.base_dir) / p
+
+
+#: Size limits of a GraphSpec (memory and time of a build grow with them).
+SPEC_LIMITS = {
+    "N": 10000,
+    "motions": 100,
+    "extra_waypoints": 10000,
+    "samples": 1000,
+    "margin_samples": 1000,
+    "exact_nodes": 64,
+}
+#: Largest allowed γ of a motion.
+GAMMA_MAX = 1e6
 
 
 def _int(v, where: str, lo: int) -> int:
@@ -339,7 +411,11 @@ def _motion(m, where: str) -> MotionSpec:
         raise ValueError(f"{where}.name must be a non-empty identifier string, got {name!r}")
     g = m.get("gamma")
     if isinstance(g, bool) or not isinstance(g, int | float) or not math.isfinite(g) or g < 0:
-        raise ValueError(f"{where}.gamma must be a finite number >= 0, got {g!r}")
+        raise ValueError(
+            f"{where}.gamma must be a finite number >= 0 (allowed: [0, 1e6]), got {g!r}"
+        )
+    if g > GAMMA_MAX:
+        raise ValueError(f"{where}.gamma must be <= {GAMMA_MAX:g} (allowed: [0, 1e6]), got {g!r}")
     gait, ss = m.get("gait"), m.get("stand_still")
     if (gait is None) == (ss is None):
         raise ValueError(f"{where}: give exactly one of 'gait' (path) or 'stand_still' (posture)")
@@ -406,6 +482,9 @@ class Graph:
     edges : EdgeSet
     subgraphs : dict name → Subgraph (bound to ``edges``)
     spec : GraphSpec or None
+    sources : dict or None
+        SHA-256 of the files the graph was built from: ``{"config": {"path", "sha256"},
+        "gaits": {motion: {"path", "sha256"}}}`` (see :func:`source_hashes`).
     """
 
     states: np.ndarray
@@ -418,6 +497,7 @@ class Graph:
     names: np.ndarray | None = None
     spec: GraphSpec | None = None
     validate_impacts: bool = True
+    sources: dict | None = None
 
     def __post_init__(self) -> None:
         X = np.array(self.states, dtype=np.float64)
@@ -527,6 +607,8 @@ class Graph:
             "subgraphs": subs,
             "validate_impacts": bool(self.validate_impacts),
         }
+        if self.sources is not None:
+            meta["sources"] = self.sources
         return arrays, meta
 
     def save(self, path) -> Path:
@@ -538,23 +620,81 @@ class Graph:
         payload["__meta__"] = np.array(json.dumps(meta, sort_keys=True))
         buf = io.BytesIO()
         np.savez_compressed(buf, **payload)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_bytes(_seal(buf.getvalue()))
-        os.replace(tmp, path)
+        atomic_write_bytes(path, _seal(buf.getvalue()), what="graph file")
         return path
 
-    @classmethod
-    def load(cls, path) -> Graph:
-        """Read a graph written by :meth:`save`, verifying schema and content hash.
+    def with_sources(self, sources: dict | None) -> Graph:
+        """The same graph recording ``sources`` (see :func:`source_hashes`)."""
+        if sources is not None and not isinstance(sources, dict):
+            raise ValueError("Graph.sources must be a dict or None")
+        g = object.__new__(Graph)
+        for f in fields(Graph):
+            object.__setattr__(g, f.name, getattr(self, f.name))
+        object.__setattr__(
+            g,
+            "sources",
+            None if sources is None else json.loads(json.dumps(sources, sort_keys=True)),
+        )
+        return g
+
+    def stale_sources(self, config=None) -> list[str]:
+        """Recorded source files whose content changed (or vanished) since the build.
+
+        ``config``: the config file the caller would build from; a different file than the
+        recorded one, or a graph with no record, counts as stale.
+        """
+        rec = self.sources or {}
+        out = []
+        entries = []
+        if config is not None:
+            c = rec.get("config")
+            if not c:
+                return [f"{config} (the graph records no config file)"]
+            entries.append(("config", c, Path(config)))
+        for name, g in (rec.get("gaits") or {}).items():
+            entries.append((f"gait of {name}", g, Path(g.get("path", ""))))
+        for what, e, p in entries:
+            try:
+                ok = sha256_file(p) == e.get("sha256")
+            except OSError:
+                ok = False
+            if not ok:
+                out.append(f"{what} {p}")
+        return out
+
+    def verify(self, recompute: int = 64, seed: int = 0) -> None:
+        """Check the semantics a content hash cannot: finite costs and states, index ranges,
+        subgraphs consistent with the edges, and (for ``recompute`` > 0 seeded edges) the
+        edge data recomputed from the nodes (costs, progress, contact margins, 1e-9 relative).
 
         Raises
         ------
         ValueError
-            If the file is unreadable, truncated, of another schema, incomplete or its
-            content hash does not match.
+            Naming the array and the first bad entry.
+        """
+        _verify_graph(self, recompute, seed)
+
+    @classmethod
+    def load(cls, path, verify: bool = True, recompute: int = 64) -> Graph:
+        """Read a graph written by :meth:`save`, verifying schema, content hash and semantics.
+
+        ``verify`` runs :meth:`verify` (finite values, index ranges, subgraphs consistent with
+        the edges, ``recompute`` seeded edges recomputed from the nodes).
+
+        Raises
+        ------
+        ValueError
+            If the file is unreadable, truncated, of another schema, incomplete, its content
+            hash does not match or its content fails the checks.
         """
         path = Path(path)
-        raw = _unseal(path.read_bytes(), path)
+        try:
+            if path.is_dir():
+                raise ValueError(f"{path}: is a directory (allowed: a graph .npz file)")
+            raw = path.read_bytes()
+        except OSError as exc:
+            raise ValueError(f"{path}: cannot read graph file: {exc.strerror or exc}") from exc
+        raw = _unseal(raw, path)
         try:
             with np.load(io.BytesIO(raw), allow_pickle=False) as z:
                 data = {k: z[k] for k in z.files}
@@ -587,7 +727,8 @@ class Graph:
                     edges,
                 )
             spec = None if meta["spec"] is None else GraphSpec.from_dict(meta["spec"])
-            return cls(
+            sources = meta.get("sources")
+            graph = cls(
                 states=data["nodes.states"],
                 modes=data["nodes.modes"],
                 kinds=data["nodes.kinds"],
@@ -598,9 +739,18 @@ class Graph:
                 subgraphs=subs,
                 spec=spec,
                 validate_impacts=bool(meta.get("validate_impacts", True)),
+                sources=sources if isinstance(sources, dict) else None,
             )
-        except (KeyError, TypeError) as exc:
+        except (KeyError, TypeError, IndexError, AttributeError) as exc:
             raise ValueError(f"graph file {path}: incomplete ({exc})") from exc
+        except ValueError as exc:
+            raise ValueError(f"graph file {path}: invalid content: {exc}") from exc
+        if verify:
+            try:
+                graph.verify(recompute=recompute)
+            except ValueError as exc:
+                raise ValueError(f"graph file {path}: fails its checks: {exc}") from exc
+        return graph
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
@@ -636,3 +786,126 @@ def _content_hash(arrays: dict[str, np.ndarray], meta: dict) -> str:
         h.update(k.encode() + b"\0" + a.dtype.str.encode() + b"\0" + str(a.shape).encode())
         h.update(a.tobytes())
     return h.hexdigest()
+
+
+# ----------------------------------------------------------------------------------------
+# Sources and semantic checks
+# ----------------------------------------------------------------------------------------
+def source_hashes(spec: GraphSpec, config=None) -> dict:
+    """SHA-256 of the config file (if given) and of every gait file of ``spec``."""
+    out: dict = {}
+    if config is not None:
+        out["config"] = {"path": str(Path(config).resolve()), "sha256": sha256_file(config)}
+    gaits = {}
+    for m in spec.motions:
+        if m.gait is not None:
+            p = spec.gait_path(m)
+            gaits[m.name] = {"path": str(p.resolve()), "sha256": sha256_file(p)}
+    out["gaits"] = gaits
+    return out
+
+
+def _verify_graph(g: Graph, recompute: int, seed: int) -> None:
+    E = g.edges
+    k = len(E)
+    T = g.T
+    for name in ("cost_midpoint", "cost_exact", "progress", "min_normal", "cop_min", "cop_max"):
+        a = getattr(E, name)
+        if np.any(np.isinf(a)):
+            raise ValueError(f"edges.{name} holds inf")
+    if k:
+        reg = ~E.is_impact
+        if np.any(reg & ~np.isin(E.h, T)):
+            i = int(np.flatnonzero(reg & ~np.isin(E.h, T))[0])
+            raise ValueError(f"edges.h[{i}] = {E.h[i]!r} is not one of the transition times T")
+        same = g.modes[E.src] == g.modes[E.dst]
+        if np.any(reg & ~same):
+            i = int(np.flatnonzero(reg & ~same)[0])
+            raise ValueError(f"edge {i} changes mode without an impact")
+        if np.any(E.is_impact & same):
+            i = int(np.flatnonzero(E.is_impact & same)[0])
+            raise ValueError(f"impact edge {i} does not change mode")
+    for name, sg in g.subgraphs.items():
+        fe, J = sg.first_edge, sg.cost_to_go
+        if np.any(np.isnan(J)) or np.any(J == -np.inf):
+            raise ValueError(f"subgraph {name!r}: cost_to_go holds NaN or -inf")
+        if not math.isfinite(sg.gamma) or sg.gamma < 0:
+            raise ValueError(f"subgraph {name!r}: gamma must be finite and >= 0")
+        has = fe >= 0
+        if np.any(has != np.isfinite(J)):
+            i = int(np.flatnonzero(has != np.isfinite(J))[0])
+            raise ValueError(
+                f"subgraph {name!r}: node {i} has first_edge {fe[i]} but cost_to_go {J[i]!r}"
+            )
+        nodes = np.flatnonzero(has)
+        if np.any(E.src[fe[nodes]] != nodes):
+            i = int(nodes[E.src[fe[nodes]] != nodes][0])
+            raise ValueError(f"subgraph {name!r}: first_edge of node {i} does not start there")
+        if sg.cost not in ("midpoint", "exact"):
+            raise ValueError(f"subgraph {name!r}: cost must be 'midpoint' or 'exact'")
+        w = E.weights(sg.gamma, sg.cost) if k else np.zeros(0)
+        if nodes.size and np.any(~np.isfinite(w[fe[nodes]])):
+            raise ValueError(f"subgraph {name!r}: a first edge has a non-finite weight")
+    # a graph built by build_graph records its sources: its edges and subgraphs must then
+    # follow from the nodes and the spec (hand-made graphs carry arbitrary edge data)
+    if g.spec is not None and g.sources is not None:
+        names = set(g.subgraphs)
+        for m in g.spec.motions:
+            if m.name not in names:
+                raise ValueError(f"spec motion {m.name!r} has no subgraph")
+            if g.subgraphs[m.name].gamma != m.gamma:
+                raise ValueError(
+                    f"subgraph {m.name!r}: gamma {g.subgraphs[m.name].gamma!r} differs from the "
+                    f"spec's {m.gamma!r}"
+                )
+        if recompute > 0 and k:
+            _recompute_edges(g, recompute, seed)
+
+
+def _recompute_edges(g: Graph, count: int, seed: int) -> None:
+    from gbmpc.graph.build import evaluate_chunk
+    from gbmpc.model import BipedParams
+
+    E = g.edges
+    reg = np.flatnonzero(~E.is_impact)
+    if not reg.size:
+        return
+    rng = np.random.default_rng(seed)
+    idx = np.sort(rng.choice(reg, size=min(count, reg.size), replace=False))
+    spec = g.spec
+    params = BipedParams(**spec.robot) if spec is not None and spec.robot else BipedParams()
+    costs = tuple(
+        c for c in ("midpoint", "exact") if not np.all(np.isnan(getattr(E, "cost_" + c)[idx]))
+    )
+    options = {
+        "costs": costs or ("midpoint",),
+        "R": None if spec is None else spec.R_matrix(),
+        "samples": 16 if spec is None else spec.samples,
+        "margin_samples": 5 if spec is None else spec.margin_samples,
+        "exact_nodes": 8 if spec is None else spec.exact_nodes,
+    }
+    _, out = evaluate_chunk(
+        params,
+        np.asarray(g.states),
+        g.modes,
+        g.kinds,
+        E.src[idx],
+        E.dst[idx],
+        E.h[idx],
+        options,
+        force=True,
+    )
+    for name, a in out.items():
+        stored = getattr(E, name)[idx]
+        if name.startswith("cost_") and name[5:] not in options["costs"]:
+            continue
+        if np.all(np.isnan(stored)) and name not in ("progress",) and not name.startswith("cost"):
+            continue  # margins not computed for this graph
+        both = np.isnan(a) & np.isnan(stored)
+        close = np.isclose(a, stored, rtol=1e-9, atol=1e-9) | both
+        if not np.all(close):
+            j = int(np.flatnonzero(~close)[0])
+            raise ValueError(
+                f"edges.{name}[{int(idx[j])}] = {stored[j]!r} does not match the value "
+                f"recomputed from its nodes ({a[j]!r})"
+            )
