@@ -103,6 +103,15 @@ class Limits:
         return self.profile == "physical"
 
 
+#: THE contact and posture limits: every default elsewhere (GaitDesign, GraphSpec.mu,
+#: simulate.FallCriteria.mu, the NMPC's options) is read from here, so they cannot disagree.
+DEFAULT_LIMITS = Limits()
+#: Torso angle beyond which the simulator declares a fall [rad].  Deliberately wider than the
+#: design limit ``DEFAULT_LIMITS.body_max`` (45°): a tracked gait may overshoot its design
+#: posture a little without having fallen.
+BODY_FALL = 1.0
+
+
 #: Path channels (name, scale, physical-only).  Torque channels are hip/knee/ankle, +/-.
 PATH_CHANNELS: tuple[tuple[str, float, bool], ...] = (
     ("mode_invariance", 0.01, False),

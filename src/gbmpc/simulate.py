@@ -61,6 +61,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from gbmpc.constraints import BODY_FALL, DEFAULT_LIMITS
 from gbmpc.model import Biped, check_mode, check_vector
 
 __all__ = [
@@ -158,13 +159,13 @@ class FallCriteria:
     """
 
     hip_min: float | None = 0.4
-    body_max: float | None = 1.0
+    body_max: float | None = BODY_FALL
     ground_tol: float = 1e-6
     knees: bool = True
     swing_foot: bool = True
     contact: bool = True
     impact: bool = True
-    mu: float = 0.8
+    mu: float = DEFAULT_LIMITS.mu
     normal_min: float = 0.0
 
     def __post_init__(self) -> None:
@@ -674,7 +675,7 @@ class _Sim:
         m = gr.ankle_torque + p.ankle_height * Fx  # cop = -m / N
         fc = self.fall
         nmin = fc.normal_min if fc is not None else 0.0
-        mu = fc.mu if fc is not None else 0.8
+        mu = fc.mu if fc is not None else DEFAULT_LIMITS.mu
         margins = np.array([N - nmin, p.foot_toe * N + m, p.foot_heel * N - m, mu * N - abs(Fx)])
         return margins, gr
 

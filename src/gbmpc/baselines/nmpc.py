@@ -57,6 +57,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from gbmpc.constraints import DEFAULT_LIMITS
 from gbmpc.model import MIRROR, MIRROR_U, Biped, BipedParams, check_mode  # noqa: F401
 
 __all__ = [
@@ -246,15 +247,15 @@ class NMPCOptions:
     steps_ahead: int = 1
     degree: int = 2
     period: float = 0.04
-    u_max: tuple[float, float, float] = (200.0, 200.0, 200.0)
-    knee_min: float = 0.0
-    body_max: float = float(np.deg2rad(45.0))
-    mu: float = 0.6
+    u_max: tuple[float, float, float] = DEFAULT_LIMITS.torque_limit
+    knee_min: float = DEFAULT_LIMITS.knee_min
+    body_max: float = float(DEFAULT_LIMITS.body_max)
+    mu: float = DEFAULT_LIMITS.mu
     cop_margin: float = 0.03
-    normal_min: float = 0.05
-    lift_min: float = 0.02
-    landing_min: float = 0.01
-    impulse_min: float = 0.1
+    normal_min: float = DEFAULT_LIMITS.normal_min
+    lift_min: float = DEFAULT_LIMITS.lift_min
+    landing_min: float = DEFAULT_LIMITS.landing_min
+    impulse_min: float = DEFAULT_LIMITS.impulse_min
     w_q: float = 3e3
     w_qd: float = 30.0
     t_rem_min: float = 0.08

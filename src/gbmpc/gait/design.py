@@ -21,6 +21,8 @@ LIMITS = {
     "slsqp_maxiter": (1, 10**5),
     "seed": (0, 2**32 - 1),
 }
+#: The one definition of the contact and posture limits (defaults of the fields below).
+_L = cons.DEFAULT_LIMITS
 #: Largest allowed speed weight γ (the shipped sweep reaches 20 000).
 GAMMA_MAX = 1e6
 COSTS = ("exact", "midpoint")
@@ -98,17 +100,17 @@ class GaitDesign:
     h_min: float = 0.05
     clearance: float = 0.02
     clearance_window: tuple[float, float] = (0.25, 0.75)
-    mu: float = 0.8
-    normal_min: float = 0.05
-    knee_min: float = 0.0
-    body_max_deg: float = 45.0
-    hip_min: float = 0.05
-    knee_height_min: float = 0.02
-    lift_min: float = 0.02
-    landing_min: float = 0.01
-    impulse_min: float = 0.1
-    torque_limit: tuple[float, float, float] = (200.0, 200.0, 200.0)
-    cop_margin: float = 0.0
+    mu: float = _L.mu
+    normal_min: float = _L.normal_min
+    knee_min: float = _L.knee_min
+    body_max_deg: float = float(np.rad2deg(_L.body_max))
+    hip_min: float = _L.hip_min
+    knee_height_min: float = _L.knee_height_min
+    lift_min: float = _L.lift_min
+    landing_min: float = _L.landing_min
+    impulse_min: float = _L.impulse_min
+    torque_limit: tuple[float, float, float] = _L.torque_limit
+    cop_margin: float = _L.cop_margin
     R: tuple[float, ...] | None = None
     guess_step: float = 0.5
     guess_T: float = 0.6

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gbmpc.constraints import DEFAULT_LIMITS
 from gbmpc.fileio import atomic_write_bytes, read_toml, sha256_file
 from gbmpc.graph.dp import Subgraph
 from gbmpc.graph.edges import KINDS, EdgeSet, check_impact_structure
@@ -211,7 +212,8 @@ class GraphSpec:
         non-impact edges whose contact margins fail: N ≤ 0, |F_x|/N > mu, CoP off the foot).
     cost : "midpoint" (J~*) or "exact" (∫ uᵀRu along the cubic).
     stand_still_h : float > 0 — time of the stand-still self-loop.
-    mu : float > 0 — friction coefficient of the physical profile.
+    mu : float > 0 — friction coefficient of the physical profile (default: the one
+        definition, ``gbmpc.constraints.DEFAULT_LIMITS.mu``).
     samples : int ≥ 2 — samples of the mode-invariance check per edge (the check is certified
         between samples, so this sets speed, not the verdict; 16 is the fastest).
     margin_samples : int ≥ 2 — samples of the contact margins per edge.
@@ -232,7 +234,7 @@ class GraphSpec:
     profile: str = "paper"
     cost: str = "midpoint"
     stand_still_h: float = 0.2
-    mu: float = 1.0
+    mu: float = DEFAULT_LIMITS.mu
     samples: int = 16
     margin_samples: int = 5
     exact_nodes: int = 8
