@@ -260,7 +260,7 @@ def _cmd_gait(args) -> int:
 
     from gbmpc import Biped
     from gbmpc.config import load_gait_config
-    from gbmpc.gait import GaitDesign, gait_for_speed, optimize_gait
+    from gbmpc.gait import GaitDesign, InfeasibleGaitError, gait_for_speed, optimize_gait
     from gbmpc.model import BipedParams
 
     if args.config:
@@ -288,7 +288,15 @@ def _cmd_gait(args) -> int:
     else:
         budget = design.starts * (design.restarts + 1) * (design.maxfev + 1) + 4000
         with tqdm(total=budget, desc=f"gait γ={design.gamma:g}", unit="eval") as bar:
-            gait = optimize_gait(biped, design, progress=bar.update)
+            try:
+                gait = optimize_gait(biped, design, progress=bar.update)
+            except InfeasibleGaitError as exc:
+                raise InputError(
+                    f"{one_line(exc)} (the constraints, e.g. torque_limit or cop_margin, may be "
+                    "tighter than any gait allows)",
+                    None,
+                    args.config or "command line",
+                ) from exc
     gait.robot = params.to_dict()
     out.parent.mkdir(parents=True, exist_ok=True)
     gait.to_json(out)

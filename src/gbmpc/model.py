@@ -26,7 +26,12 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
-from gbmpc.validation import check_impact, check_mode, check_vector  # noqa: F401 (re-export)
+from gbmpc.validation import (  # noqa: F401 (check_* re-exported: gbmpc.model.check_vector)
+    check_impact,
+    check_mode,
+    check_real_array,
+    check_vector,
+)
 
 __all__ = [
     "BipedParams",
@@ -73,7 +78,7 @@ _SWING = {"L": "r", "R": "l"}
 
 def mirror(x: np.ndarray) -> np.ndarray:
     """Apply the mirror C to q, q̇ or a stacked state (..., 5) or (..., 10)."""
-    x = np.asarray(x, dtype=float)
+    x = check_real_array(x, "x")
     if x.shape[-1] == 5:
         return x[..., [0, 2, 1, 4, 3]]
     if x.shape[-1] == 10:

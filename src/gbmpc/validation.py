@@ -31,6 +31,8 @@ __all__ = [
     "check_impact",
     "check_vector",
     "check_array",
+    "check_real_array",
+    "VECTOR_MAX",
     "check_real",
     "check_int",
     "check_bool",
@@ -196,6 +198,20 @@ def _as_real_array(x, name: str) -> np.ndarray:
     return a.astype(float, copy=False)
 
 
+#: Largest |entry| check_vector accepts: beyond it products of states overflow float64
+#: (no joint angle, rate, acceleration or torque of a biped comes near it).
+VECTOR_MAX = 1e8
+_VECTOR_MAX2 = VECTOR_MAX * VECTOR_MAX
+
+
+def check_real_array(x, name: str) -> np.ndarray:
+    """``x`` as a float array of at least one dimension (complex, bool, strings refused)."""
+    a = _as_real_array(x, name)
+    if a.ndim == 0:
+        raise ValueError(f"{name} must be an array, got a scalar")
+    return a
+
+
 def check_vector(x, name: str, n: int | tuple[int, ...], batch: bool = False) -> np.ndarray:
     """Validate a real vector argument.
 
@@ -223,7 +239,7 @@ def check_vector(x, name: str, n: int | tuple[int, ...], batch: bool = False) ->
     """
     if type(x) is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.shape[0] == n:
         s = float(x @ x)  # NaN or inf if any entry is; a cheap check for the hot path
-        if s == s and s != np.inf:
+        if s <= _VECTOR_MAX2:
             return x
     sizes = (n,) if isinstance(n, int) else tuple(n)
     a = _as_real_array(x, name)
@@ -235,6 +251,8 @@ def check_vector(x, name: str, n: int | tuple[int, ...], batch: bool = False) ->
         raise ValueError(f"{name} must have shape {want}, got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} must be finite, got non-finite entries")
+    if a.size and np.max(np.abs(a)) > VECTOR_MAX:
+        raise ValueError(f"{name} entries must satisfy |x| <= {VECTOR_MAX:g} (allowed range)")
     return a
 
 

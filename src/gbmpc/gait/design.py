@@ -171,7 +171,7 @@ class GaitDesign:
         # own foot is checked by check_robot)
         _real("cop_margin", self.cop_margin, lo=0.0, hi=0.149)
         if self.R is not None:
-            if len(tuple(self.R)) != 6:
+            if not isinstance(self.R, tuple | list) or len(self.R) != 6:
                 raise ValueError("GaitDesign.R must be the 6 diagonal weights of R or None")
             for v in self.R:
                 _real("R", v, lo=0.0)
