@@ -392,3 +392,19 @@ def test_graph_save_into_directory_leaves_nothing(tmp_path, good_graph):
     with pytest.raises(ValueError, match="adir: graph file path is a directory"):
         g.save(d)
     assert list(d.iterdir()) == [] and leftovers(tmp_path) == []
+
+
+def test_cache_file_verified_by_recorded_digest(tmp_path):
+    from gbmpc.fileio import cache_file_ok, record_cache_digest
+
+    lib = tmp_path / "nmpc_x.so"
+    lib.write_bytes(b"\x7fELF compiled")
+    assert not cache_file_ok(lib)  # no digest recorded: not trusted
+    record_cache_digest(lib)
+    assert cache_file_ok(lib)
+    lib.write_bytes(b"\x7fELF tampered")
+    assert not cache_file_ok(lib)
+    record_cache_digest(lib)
+    lib.chmod(0o666)
+    assert not cache_file_ok(lib)  # writable by others: not loaded
+    assert not cache_file_ok(tmp_path / "missing.so")

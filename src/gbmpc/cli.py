@@ -4,14 +4,19 @@ Sub-commands
 ------------
 ``gbmpc info``
     Robot parameters, package versions.
-``gbmpc demo --graph graphs/paper.npz --out out/``
-    The paper's run (IV): build the graph if missing, simulate stand → slow → fast → slow →
+``gbmpc demo --out out/``
+    The paper's run (IV): load the graph (default ``out/paper_graph.npz``, rebuilt from the
+    shipped ``configs/paper.toml`` when missing or when the config or a gait file changed;
+    an explicit ``--graph`` that is stale is refused), simulate stand → slow → fast → slow →
     stand (three steps each), write Fig. 4–7 analogues, joint plots, ``walk.gif`` and
-    ``summary.json`` to ``--out``.
+    ``summary.json`` to ``--out``.  Shipped files resolve against the package data or the
+    project root, never the current directory.
 ``gbmpc gait --gamma 6000 --profile physical --out gaits/slow.json``
     Optimise a gait (III-D) and save it as JSON (``--speed 0.6``: find the γ of that speed).
 ``gbmpc build --config configs/paper.toml --out graphs/paper.npz``
-    Build the offline graph (III-E): edges, DP per motion, checks; print a summary.
+    Build the offline graph (III-E): edges, DP per motion, checks; print a summary.  The
+    graph is checked before it is written: one that fails is not written (``--force``: it
+    is, but never over a graph that passes).
 ``gbmpc inspect graphs/paper.npz``
     Load a graph (refusing a corrupted file) and print its summary and checks.
 

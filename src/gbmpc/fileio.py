@@ -28,6 +28,8 @@ __all__ = [
     "atomic_write_text",
     "sha256_file",
     "read_toml",
+    "cache_file_ok",
+    "record_cache_digest",
     "MAX_CONFIG_BYTES",
 ]
 
@@ -151,3 +153,30 @@ def read_toml(path, what: str = "config") -> dict:
         raise InputError("not UTF-8 text", None, p) from exc
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"malformed TOML: {exc}", None, p) from exc
+
+
+def _digest_path(path: Path) -> Path:
+    return path.with_name(path.name + ".sha256")
+
+
+def record_cache_digest(path) -> Path:
+    """Write ``<path>.sha256`` (atomically) holding the SHA-256 of the cache file ``path``."""
+    path = Path(path)
+    return atomic_write_text(_digest_path(path), sha256_file(path) + "\n", what="cache digest")
+
+
+def cache_file_ok(path) -> bool:
+    """True if the cache file ``path`` may be used: a regular file, owned by this user, not
+    writable by others, whose SHA-256 matches the ``<path>.sha256`` recorded when it was
+    written.  A missing, tampered or foreign file gives False (the caller rebuilds it)."""
+    path = Path(path)
+    try:
+        st = os.lstat(path)
+        if not stat.S_ISREG(st.st_mode) or st.st_mode & stat.S_IWOTH:
+            return False
+        if hasattr(os, "getuid") and st.st_uid != os.getuid():
+            return False
+        want = _digest_path(path).read_text(encoding="ascii").strip()
+        return sha256_file(path) == want
+    except (OSError, UnicodeDecodeError):
+        return False

@@ -58,6 +58,7 @@ import casadi as ca
 import numpy as np
 
 from gbmpc.constraints import DEFAULT_LIMITS
+from gbmpc.fileio import cache_file_ok, record_cache_digest
 from gbmpc.model import MIRROR, MIRROR_U, Biped, BipedParams, check_mode  # noqa: F401
 
 __all__ = [
@@ -76,6 +77,12 @@ __all__ = [
 _C = np.asarray(MIRROR)
 # u (6-vector) in the stance frame: (hip_st, hip_sw, knee_st, knee_sw, ankle_st) = u_I of mode L.
 _UI_L = np.array([0, 1, 2, 3, 4])
+
+
+def _gbmpc_version() -> str:
+    from gbmpc import __version__
+
+    return str(__version__)
 
 
 def cache_dir() -> Path:
@@ -342,10 +349,10 @@ def _stance(x: np.ndarray, mode: str) -> np.ndarray:
 
 def load_motion(path, name: str | None = None) -> Motion:
     """A walking :class:`Motion` from a gait JSON file (schema gbmpc.gait/1)."""
+    from gbmpc.gait.result import Gait
+
     path = Path(path)
-    d = json.loads(path.read_text())
-    if d.get("schema") != "gbmpc.gait/1":
-        raise ValueError(f"{path}: schema must be 'gbmpc.gait/1', got {d.get('schema')!r}")
+    d = Gait.from_json(path).to_dict()  # the one validated gait-JSON parser
     wp = d["waypoints"]
 
     def x(k):
@@ -611,6 +618,7 @@ class NMPCProblem:
             "options": self.options.key(),
             "phases": self.phases,
             "casadi": ca.__version__,
+            "gbmpc": _gbmpc_version(),
             "version": 6,
         }
         return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
@@ -668,7 +676,7 @@ class NMPCProblem:
         d.mkdir(parents=True, exist_ok=True)
         tag = f"nmpc_{self.problem_hash()}"
         lib = d / f"{tag}.so"
-        if lib.exists():
+        if cache_file_ok(lib):  # SHA-256 recorded at compile time; else compile again
             return lib
         import shutil
 
@@ -687,6 +695,7 @@ class NMPCProblem:
         cmd = ["gcc", "-fPIC", "-shared", *opt.jit_flags.split(), str(src), "-o", str(out), "-lm"]
         subprocess.run(cmd, check=True, capture_output=True)
         os.replace(out, lib)
+        record_cache_digest(lib)
         shutil.rmtree(tmp, ignore_errors=True)
         return lib
 
