@@ -408,3 +408,25 @@ def test_cache_file_verified_by_recorded_digest(tmp_path):
     lib.chmod(0o666)
     assert not cache_file_ok(lib)  # writable by others: not loaded
     assert not cache_file_ok(tmp_path / "missing.so")
+
+
+@pytest.mark.parametrize(
+    "field, value, words",
+    [
+        ("profile", "paper", ["profile", "'paper'", "'physical'"]),
+        ("robot", {"m_body": 22.0}, ["robot.m_body", "22.0", "20.0"]),
+    ],
+)
+def test_gait_profile_and_robot_must_agree(tmp_path, capsys, field, value, words):
+    d = json.loads((GAITS / "slow.json").read_text())
+    if field == "robot":
+        from gbmpc.model import BipedParams
+
+        value = {**BipedParams().to_dict(), **value}
+    d[field] = value
+    (tmp_path / "slow.json").write_text(json.dumps(d))
+    cfg = paper_config(tmp_path, **{f'"{GAITS}/slow.json"': f'"{tmp_path}/slow.json"'})
+    code, _, err = run(["build", "--config", cfg, "--out", tmp_path / "g.npz"], capsys)
+    line = one_error_line(err)
+    assert code == 2 and all(w in line for w in words), line
+    assert not (tmp_path / "g.npz").exists()

@@ -89,7 +89,8 @@ def test_a_non_optimal_slow_gait_is_named_as_attractor(tmp_path):
     text = text.replace("SLOW", str(ROOT / "gaits" / "fast.json"))
     text = text.replace("FAST", str(ROOT / "gaits" / "slow.json"))
     text = text.replace("../gaits/stand.json", str(ROOT / "gaits" / "stand.json"))
-    g = build_graph(GraphSpec.loads(text), BIPED)
+    # relabelled gaits: their recorded γ disagree with the config on purpose
+    g = build_graph(GraphSpec.loads(text), BIPED, check_gaits=False)
     rep = g.check()
     assert not rep.ok
     _, m = _cycle(g, "slow")

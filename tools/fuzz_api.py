@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import importlib.util
 import json
 import math
 import sys
@@ -30,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT / "src") not in sys.path:  # run from a checkout without installing
+if importlib.util.find_spec("gbmpc") is None:  # run from a checkout without installing
     sys.path.insert(0, str(ROOT / "src"))
 
 from gbmpc import cost, transition  # noqa: E402

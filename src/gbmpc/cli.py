@@ -183,8 +183,9 @@ def _cmd_demo(args) -> int:
     biped = Biped(BipedParams(**spec.robot)) if spec.robot else Biped()
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    print(f"[1/3] the graph of {config}")
     graph = _paper_graph(graph_path, config, explicit=bool(args.graph))
-    print(f"[1/3] the graph {graph_path} {_graph_header(graph)}")
+    print(f"      {graph_path} {_graph_header(graph)}")
     print(graph.check().summary())
     print(
         f"[2/3] the paper's run ({args.law} law, {args.rate:g} Hz): stand → slow → fast → "
@@ -302,7 +303,7 @@ def _cmd_gait(args) -> int:
                     None,
                     args.config or "command line",
                 ) from exc
-    gait.robot = params.to_dict()
+    gait = replace(gait, robot=params.to_dict())
     out.parent.mkdir(parents=True, exist_ok=True)
     gait.to_json(out)
     m = gait.metrics

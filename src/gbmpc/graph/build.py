@@ -30,7 +30,7 @@ from gbmpc.graph.dp import SortedEdges, solve_dp
 from gbmpc.graph.edges import EdgeSet, check_impact_structure
 from gbmpc.graph.io import Graph, GraphSpec, load_gait_waypoints, source_hashes
 
-__all__ = ["candidate_edges", "build_edges", "build_graph", "evaluate_chunk"]
+__all__ = ["candidate_edges", "build_edges", "build_graph", "evaluate_chunk", "check_gait_agrees"]
 
 _BIPEDS: dict = {}
 
@@ -284,8 +284,12 @@ def build_graph(
     cluster=None,
     chunk_size: int = 2048,
     progress: bool = False,
+    check_gaits: bool = True,
 ) -> Graph:
     """Build the whole graph of a :class:`GraphSpec`: nodes, T, edges and subgraphs.
+
+    ``check_gaits`` (default) refuses a gait file whose recorded γ, profile or robot differ
+    from the spec's (:func:`check_gait_agrees`); False only for experiments that relabel gaits.
 
     Nodes, in spec order: each gait motion's six waypoints a..f (names ``<motion>.a`` …),
     each stand-still motion's single waypoint (``<motion>.stand``, q̇ = 0, kind regular,
@@ -304,7 +308,8 @@ def build_graph(
         base = len(states)
         if m.gait is not None:
             g = load_gait_waypoints(spec.gait_path(m))
-            check_gait_agrees(spec, m, g, biped.params)
+            if check_gaits:
+                check_gait_agrees(spec, m, g, biped.params)
             states += list(g.states)
             modes += list(g.modes)
             kinds += list(g.kinds)
