@@ -430,3 +430,16 @@ def test_gait_profile_and_robot_must_agree(tmp_path, capsys, field, value, words
     line = one_error_line(err)
     assert code == 2 and all(w in line for w in words), line
     assert not (tmp_path / "g.npz").exists()
+
+
+def test_demo_refuses_a_stale_explicit_graph_before_running(tmp_path, capsys, good_graph):
+    cfg = paper_config(tmp_path)  # same content as the good graph's config, other file
+    g = tmp_path / "g.npz"
+    g.write_bytes(good_graph.read_bytes())
+    before = digest(g)
+    cfg.write_text(cfg.read_text() + "\n# edited\n")
+    out = tmp_path / "out"
+    code, _, err = run(["demo", "--graph", g, "--config", cfg, "--out", out], capsys)
+    line = one_error_line(err)
+    assert code == 2 and f"{g}: stale" in line and "config" in line
+    assert digest(g) == before and not (out / "summary.json").exists()
