@@ -36,11 +36,13 @@ PKG = SRC / "gbmpc"
 #: they are peers so either may use the other (the cycle test still forbids both directions).
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("generated", ("gbmpc._kernels_generated",)),  # sympy output of tools/generate_kernels.py
+    # the one validator and the atomic writes: numpy and the standard library only
+    ("base", ("gbmpc.validation", "gbmpc.fileio")),
     ("model", ("gbmpc.model", "gbmpc.kernels")),  # gbmpc.kernels: re-export of model.kernels
     ("transition", ("gbmpc.transition",)),
     ("cost", ("gbmpc.cost", "gbmpc.constraints")),
     ("gait", ("gbmpc.gait",)),
-    ("graph", ("gbmpc.graph",)),
+    ("graph", ("gbmpc.graph", "gbmpc.config")),  # config: the TOML schemas (gait, graph)
     ("realtime", ("gbmpc.realtime",)),
     ("controller", ("gbmpc.controller", "gbmpc.policy", "gbmpc.replan")),
     ("plants", ("gbmpc.simulate", "gbmpc.plants", "gbmpc.validate")),

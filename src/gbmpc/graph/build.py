@@ -28,20 +28,10 @@ import numpy as np
 
 from gbmpc.graph.dp import SortedEdges, solve_dp
 from gbmpc.graph.edges import EdgeSet, check_impact_structure
-from gbmpc.graph.io import Graph, GraphSpec, load_gait_waypoints
+from gbmpc.graph.evaluate import VALUE_KEYS, evaluate_chunk
+from gbmpc.graph.io import Graph, GraphSpec, load_gait_waypoints, source_hashes
 
-__all__ = ["candidate_edges", "build_edges", "build_graph", "evaluate_chunk"]
-
-_BIPEDS: dict = {}
-
-
-def _biped(params):
-    from gbmpc.model import Biped
-
-    key = tuple(sorted(params.to_dict().items()))
-    if key not in _BIPEDS:
-        _BIPEDS[key] = Biped(params)
-    return _BIPEDS[key]
+__all__ = ["candidate_edges", "build_edges", "build_graph", "evaluate_chunk", "check_gait_agrees"]
 
 
 def candidate_edges(modes, kinds, T) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -58,69 +48,6 @@ def candidate_edges(modes, kinds, T) -> tuple[np.ndarray, np.ndarray, np.ndarray
     dst = np.repeat(j, len(T)).astype(np.int32)
     h = np.tile(T, len(i))
     return src, dst, h
-
-
-def evaluate_chunk(params, states, modes, kinds, src, dst, h, options, force=False):
-    """Evaluate one chunk of candidates; returns (kept index array, dict of value arrays).
-
-    Pure function of its arguments (used serially and by the workers).
-    """
-    from gbmpc.cost import progress as pr
-    from gbmpc.transition import cubic, exact_cost, midpoint_cost, mode_invariance_ok
-
-    biped = _biped(params)
-    x0, x1 = states[src], states[dst]
-    mode = np.asarray(modes)[src]
-    if force:
-        keep = np.arange(len(src))
-    else:
-        pre_end = np.asarray(kinds)[dst] == "pre_impact"
-        ok = mode_invariance_ok(biped, x0, x1, h, mode, pre_end, samples=options["samples"])
-        keep = np.flatnonzero(ok)
-    out = {k: np.full(len(keep), np.nan) for k in _VALUE_KEYS}
-    if not len(keep):
-        return keep, out
-    x0, x1, hk, mk = x0[keep], x1[keep], h[keep], mode[keep]
-    R = options["R"]
-    if "midpoint" in options["costs"]:
-        out["cost_midpoint"] = np.atleast_1d(midpoint_cost(biped, x0, x1, hk, mk, R=R))
-    if "exact" in options["costs"]:
-        out["cost_exact"] = np.atleast_1d(
-            exact_cost(biped, x0, x1, hk, mk, R=R, nodes=options["exact_nodes"])
-        )
-    out["progress"] = np.atleast_1d(pr(biped, x0[:, :5], x1[:, :5], mk))
-    m = options["margin_samples"]
-    t = hk[:, None] * np.linspace(0.0, 1.0, m)[None, :]
-    q, qd, v = cubic(x0, x1, hk, t)
-    for md in ("L", "R"):
-        idx = np.flatnonzero(mk == md)
-        if not idx.size:
-            continue
-        gr = biped.ground_reaction_batch(
-            q[idx].reshape(-1, 5), qd[idx].reshape(-1, 5), v[idx].reshape(-1, 5), md
-        )
-        F = gr["force"].reshape(idx.size, m, 2)
-        cop = gr["cop"].reshape(idx.size, m)
-        N, Fx = F[..., 1], np.abs(F[..., 0])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(N > 0, Fx / N, np.inf)
-        out["min_normal"][idx] = N.min(axis=1)
-        out["max_friction"][idx] = ratio.max(axis=1)
-        bad = np.isnan(cop).any(axis=1)
-        out["cop_min"][idx] = np.where(bad, np.nan, np.nanmin(np.nan_to_num(cop), axis=1))
-        out["cop_max"][idx] = np.where(bad, np.nan, np.nanmax(np.nan_to_num(cop), axis=1))
-    return keep, out
-
-
-_VALUE_KEYS = (
-    "cost_midpoint",
-    "cost_exact",
-    "progress",
-    "min_normal",
-    "max_friction",
-    "cop_min",
-    "cop_max",
-)
 
 
 def _check_costs(costs) -> tuple[str, ...]:
@@ -221,7 +148,7 @@ def build_edges(
         imp = np.asarray(impacts, dtype=np.int32).reshape(-1, 2)
         k = len(imp)
         z = np.zeros(k)
-        vals = {key: np.full(k, np.nan) for key in _VALUE_KEYS}
+        vals = {key: np.full(k, np.nan) for key in VALUE_KEYS}
         for c in options["costs"]:
             vals[f"cost_{c}"] = z
         vals["progress"] = z
@@ -284,8 +211,12 @@ def build_graph(
     cluster=None,
     chunk_size: int = 2048,
     progress: bool = False,
+    check_gaits: bool = True,
 ) -> Graph:
     """Build the whole graph of a :class:`GraphSpec`: nodes, T, edges and subgraphs.
+
+    ``check_gaits`` (default) refuses a gait file whose recorded γ, profile or robot differ
+    from the spec's (:func:`check_gait_agrees`); False only for experiments that relabel gaits.
 
     Nodes, in spec order: each gait motion's six waypoints a..f (names ``<motion>.a`` …),
     each stand-still motion's single waypoint (``<motion>.stand``, q̇ = 0, kind regular,
@@ -294,15 +225,18 @@ def build_graph(
     Profile "physical" drops non-impact edges whose contact margins fail (``mu``, foot
     length), except the forced stand-still self-loops.
     """
-    from gbmpc.model import Biped
+    from gbmpc.model import Biped, BipedParams
 
-    biped = biped if biped is not None else Biped()
+    if biped is None:
+        biped = Biped(BipedParams(**spec.robot)) if spec.robot else Biped()
     states, modes, kinds, labels, names = [], [], [], [], []
     impacts, loops, times = [], [], set()
     for m in spec.motions:
         base = len(states)
         if m.gait is not None:
             g = load_gait_waypoints(spec.gait_path(m))
+            if check_gaits:
+                check_gait_agrees(spec, m, g, biped.params)
             states += list(g.states)
             modes += list(g.modes)
             kinds += list(g.kinds)
@@ -371,4 +305,33 @@ def build_graph(
         edges=E,
         subgraphs=subs,
         spec=spec,
+        sources=source_hashes(spec),
     )
+
+
+def check_gait_agrees(spec: GraphSpec, motion, gait, params) -> None:
+    """Refuse a gait file whose γ, profile or robot disagree with the graph config.
+
+    γ of a motion is defined once: the graph config's ``gamma`` must equal the γ the gait
+    was designed for (when the file records one); likewise the profile and the robot.
+    """
+    path = spec.gait_path(motion)
+    if gait.gamma is not None and gait.gamma != motion.gamma:
+        raise ValueError(
+            f"{path}: gamma: the gait file has gamma = {gait.gamma:g} but the graph config's "
+            f"motion {motion.name!r} has gamma = {motion.gamma:g} (they must agree)"
+        )
+    if gait.profile is not None and gait.profile != spec.profile:
+        raise ValueError(
+            f"{path}: profile: the gait file has profile = {gait.profile!r} but the graph "
+            f"config has profile = {spec.profile!r} (they must agree)"
+        )
+    if gait.robot is not None:
+        mine = params.to_dict()
+        diff = sorted(k for k in set(mine) | set(gait.robot) if gait.robot.get(k) != mine.get(k))
+        if diff:
+            k = diff[0]
+            raise ValueError(
+                f"{path}: robot.{k}: the gait file's robot has {k} = {gait.robot.get(k)!r} but "
+                f"the graph's robot has {k} = {mine.get(k)!r} (they must agree)"
+            )

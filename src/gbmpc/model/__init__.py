@@ -21,7 +21,8 @@ A package, one concept per module, every name re-exported here:
 
 * :mod:`~gbmpc.model.conventions` -- modes, impacts, the mirror C (:func:`mirror`);
 * :mod:`~gbmpc.model.validation` -- the argument checks every layer uses
-  (:func:`check_mode`, :func:`check_impact`, :func:`check_vector`, :func:`check_real`);
+  (:func:`check_mode`, :func:`check_impact`, :func:`check_vector`, :func:`check_real`),
+  delegating to the one validator :mod:`gbmpc.validation` (the layer below the model);
 * :mod:`~gbmpc.model.params` -- :class:`BipedParams` (Table I);
 * :mod:`~gbmpc.model.results` -- :class:`ImpactResult`, :class:`GroundReaction`;
 * :mod:`~gbmpc.model.biped` -- :class:`Biped` and its per-mode :class:`StanceModel`;

@@ -3,7 +3,8 @@
 A package of one concept per module, all names re-exported here:
 
 * :mod:`~gbmpc.transition.edges` -- validation of edge batches (:func:`as_edges`,
-  :func:`check_weight`);
+  :func:`check_weight`; h in [``H_MIN``, ``H_MAX``] = [1e-6, 1e6] s, |state| <= ``STATE_MAX``
+  = 1e6);
 * :mod:`~gbmpc.transition.hermite` -- the cubic (:func:`hermite_coefficients`, :func:`cubic`);
 * :mod:`~gbmpc.transition.costs` -- :func:`midpoint_cost`, :func:`exact_cost`;
 * :mod:`~gbmpc.transition.invariance` -- the certificate (:func:`mode_invariance`, its
@@ -49,7 +50,7 @@ generated closed-form batch kernels of ``gbmpc.kernels``), 1e4 random mode-L edg
 from __future__ import annotations
 
 from gbmpc.transition.costs import exact_cost, midpoint_cost
-from gbmpc.transition.edges import as_edges, check_weight
+from gbmpc.transition.edges import H_MAX, H_MIN, STATE_MAX, as_edges, check_weight
 from gbmpc.transition.hermite import cubic, hermite_coefficients
 from gbmpc.transition.interwaypoint import InterWaypointController, realtime_input
 from gbmpc.transition.invariance import (
@@ -72,6 +73,9 @@ __all__ = [
     "InterWaypointController",
     "check_weight",
     "as_edges",
+    "H_MIN",
+    "H_MAX",
+    "STATE_MAX",
     "MEASURED",
 ]
 
