@@ -6,10 +6,11 @@ from typing import Literal
 
 import numpy as np
 
+from gbmpc.validation import MODES, check_real_array
+
 __all__ = ["Mode", "MODES", "IMPACTS", "MIRROR", "MIRROR_INDEX", "MIRROR_U", "mirror"]
 
 Mode = Literal["L", "R"]
-MODES: tuple[str, str] = ("L", "R")
 IMPACTS: dict[str, tuple[str, str]] = {"LR": ("L", "R"), "RL": ("R", "L")}
 
 #: The mirror C of the paper (swaps left and right); C = C^T = C^-1.
@@ -41,7 +42,7 @@ _SWING = {"L": "r", "R": "l"}
 
 def mirror(x: np.ndarray) -> np.ndarray:
     """Apply the mirror C to q, q̇ or a stacked state (..., 5) or (..., 10)."""
-    x = np.asarray(x, dtype=float)
+    x = check_real_array(x, "x")
     if x.shape[-1] == 5:
         return x[..., list(MIRROR_INDEX)]
     if x.shape[-1] == 10:

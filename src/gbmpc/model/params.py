@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from gbmpc.model.validation import check_real
+from gbmpc.model.validation import check_range
 
 __all__ = ["BipedParams"]
 
@@ -53,15 +53,19 @@ class BipedParams:
     gravity: float = 9.81
 
     def __post_init__(self) -> None:
-        for name in ("m_body", "m_thigh", "m_shank", "l_body", "l_thigh", "l_shank", "gravity"):
-            check_real(name, getattr(self, name), lo=0.0, lo_open=True)
+        # upper limits keep every derived quantity finite (a 1e160 m leg overflows)
+        for name in ("m_body", "m_thigh", "m_shank"):
+            check_range(name, getattr(self, name), lo=0.0, hi=1e4, lo_open=True)
+        for name in ("l_body", "l_thigh", "l_shank"):
+            check_range(name, getattr(self, name), lo=0.0, hi=100.0, lo_open=True)
+        check_range("gravity", self.gravity, lo=0.0, hi=1e3, lo_open=True)
         for name in ("c_body", "c_thigh", "c_shank"):
-            check_real(name, getattr(self, name), lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+            check_range(name, getattr(self, name), lo=0.0, hi=1.0, lo_open=True, hi_open=True)
         for name in ("I_body", "I_thigh", "I_shank"):
             if getattr(self, name) is not None:
-                check_real(name, getattr(self, name), lo=0.0, lo_open=True)
+                check_range(name, getattr(self, name), lo=0.0, hi=1e6, lo_open=True)
         for name in ("foot_toe", "foot_heel", "ankle_height"):
-            check_real(name, getattr(self, name), lo=0.0)
+            check_range(name, getattr(self, name), lo=0.0, hi=100.0)
         if self.foot_toe + self.foot_heel <= 0.0:
             raise ValueError("foot_toe + foot_heel must be > 0 (the foot needs a support length)")
 

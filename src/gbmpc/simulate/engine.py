@@ -11,6 +11,7 @@ from collections.abc import Iterable
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from gbmpc.constraints import DEFAULT_LIMITS
 from gbmpc.model import Biped, check_mode, check_vector
 from gbmpc.simulate.disturbances import Push, apply_push
 from gbmpc.simulate.falls import (
@@ -74,7 +75,7 @@ class _Sim:
         m = gr.ankle_torque + p.ankle_height * Fx  # cop = -m / N
         fc = self.fall
         nmin = fc.normal_min if fc is not None else 0.0
-        mu = fc.mu if fc is not None else 0.8
+        mu = fc.mu if fc is not None else DEFAULT_LIMITS.mu
         margins = np.array([N - nmin, p.foot_toe * N + m, p.foot_heel * N - m, mu * N - abs(Fx)])
         return margins, gr
 

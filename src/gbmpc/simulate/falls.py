@@ -12,6 +12,8 @@ from enum import StrEnum
 
 import numpy as np
 
+from gbmpc.constraints import BODY_FALL, DEFAULT_LIMITS
+
 __all__ = [
     "Failure",
     "FallCriteria",
@@ -96,13 +98,13 @@ class FallCriteria:
     """
 
     hip_min: float | None = 0.4
-    body_max: float | None = 1.0
+    body_max: float | None = BODY_FALL
     ground_tol: float = 1e-6
     knees: bool = True
     swing_foot: bool = True
     contact: bool = True
     impact: bool = True
-    mu: float = 0.8
+    mu: float = DEFAULT_LIMITS.mu
     normal_min: float = 0.0
 
     def __post_init__(self) -> None:

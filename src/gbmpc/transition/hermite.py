@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gbmpc.transition.edges import _out, as_edges
+from gbmpc.transition.edges import H_MAX, _out, as_edges
 
 __all__ = ["hermite_coefficients", "cubic"]
 
@@ -74,12 +74,14 @@ def cubic(x0, x1, h, t):
     """
     x0, x1, h, batched = as_edges(x0, x1, h)
     k = h.shape[0]
+    if isinstance(t, str | bytes) or np.iscomplexobj(t):
+        raise ValueError(f"t must be real, got {type(t).__name__}")
     try:
         t_arr = np.asarray(t, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"t must be real, got {type(t).__name__}") from exc
-    if not np.all(np.isfinite(t_arr)):
-        raise ValueError(f"t must be finite, got {t_arr}")
+    if not np.all(np.isfinite(t_arr)) or np.any(np.abs(t_arr) > H_MAX):
+        raise ValueError(f"t must be finite times in [-{H_MAX:g}, {H_MAX:g}] s, got {t_arr}")
     if t_arr.ndim == 0:
         tt = np.broadcast_to(t_arr, (k, 1))
     elif t_arr.ndim == 1:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -69,9 +68,9 @@ _stance = to_stance
 def load_motion(path, name: str | None = None) -> Motion:
     """A walking :class:`Motion` from a gait JSON file (schema gbmpc.gait/1)."""
     path = Path(path)
-    d = json.loads(path.read_text())
-    if d.get("schema") != "gbmpc.gait/1":
-        raise ValueError(f"{path}: schema must be 'gbmpc.gait/1', got {d.get('schema')!r}")
+    from gbmpc.gait.result import Gait
+
+    d = Gait.from_json(path).to_dict()  # the one validated gait-JSON parser
     wp = d["waypoints"]
 
     def x(k):

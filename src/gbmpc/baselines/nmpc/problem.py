@@ -15,6 +15,7 @@ import numpy as np
 from gbmpc.baselines.nmpc.model import symbolic_model
 from gbmpc.baselines.nmpc.motion import Motion
 from gbmpc.baselines.nmpc.options import NMPCOptions, cache_dir
+from gbmpc.fileio import cache_file_ok, record_cache_digest
 from gbmpc.model import MIRROR, Biped
 
 __all__ = ["SolveResult", "NMPCProblem"]
@@ -58,6 +59,12 @@ class SolveResult:
     dyn_residual: float
     x: np.ndarray = field(repr=False)
     qd_points: np.ndarray | None = field(default=None, repr=False)
+
+
+def _gbmpc_version() -> str:
+    from gbmpc import __version__
+
+    return str(__version__)
 
 
 class NMPCProblem:
@@ -271,6 +278,7 @@ class NMPCProblem:
             "options": self.options.key(),
             "phases": self.phases,
             "casadi": ca.__version__,
+            "gbmpc": _gbmpc_version(),
             "version": 6,
         }
         return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
@@ -328,7 +336,7 @@ class NMPCProblem:
         d.mkdir(parents=True, exist_ok=True)
         tag = f"nmpc_{self.problem_hash()}"
         lib = d / f"{tag}.so"
-        if lib.exists():
+        if cache_file_ok(lib):  # SHA-256 recorded at compile time; else compile again
             return lib
         import shutil
 
@@ -347,6 +355,7 @@ class NMPCProblem:
         cmd = ["gcc", "-fPIC", "-shared", *opt.jit_flags.split(), str(src), "-o", str(out), "-lm"]
         subprocess.run(cmd, check=True, capture_output=True)
         os.replace(out, lib)
+        record_cache_digest(lib)
         shutil.rmtree(tmp, ignore_errors=True)
         return lib
 
