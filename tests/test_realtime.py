@@ -196,3 +196,10 @@ def test_graph_controller_implements_the_protocol():
     graph = build_graph(GraphSpec.from_toml(ROOT / "configs" / "paper.toml"), BIPED)
     for law in ("paper", "qp", "mpc"):
         assert isinstance(GraphController(graph, BIPED, "slow", law), Controller)
+
+
+def test_cli_offers_exactly_the_controllers_laws():
+    from gbmpc import cli
+    from gbmpc.controller import LAWS
+
+    assert cli.LAWS == LAWS

@@ -219,6 +219,8 @@ def _cmd_demo(args) -> int:
             ("paper", 5000.0),
             ("reanchor", 1000.0),
             ("pd", 1000.0),
+            ("qp", 1000.0),
+            ("mpc", 1000.0),
         ):
             if law == sc.law and rate == sc.rate:
                 r = res
@@ -413,6 +415,11 @@ class _Parser(argparse.ArgumentParser):
         return " ".join(parts[1:]) + " " if len(parts) > 1 else ""
 
 
+#: The controller's laws (gbmpc.controller.LAWS; a test holds the two equal). A literal here so
+#: that ``gbmpc --help`` does not import Pinocchio.
+LAWS = ("paper", "reanchor", "pd", "qp", "mpc")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="gbmpc", description="Graph-based MPC of a planar biped")
     ap.add_argument("--debug", action="store_true", help="print tracebacks of failures")
@@ -436,9 +443,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--law",
-        default="reanchor",
-        choices=("paper", "reanchor", "pd"),
-        help="feedback law of the headline run (paper = III-F alone)",
+        default="mpc",
+        choices=LAWS,
+        help="feedback law of the headline run (paper = III-F alone; mpc = contact QP + "
+        "decisions from the measured state)",
     )
     p.add_argument("--no-compare", action="store_true", help="skip the run under each law")
     p.add_argument("--rate", type=float, default=1000.0, help="control rate [Hz]; 0 = continuous")

@@ -1,0 +1,121 @@
+"""The mechanism of the contact laws (issue "Graph MPC from the measured state").
+
+Not timings and not the benchmark's numbers: that a push which tips the old law is survived,
+that the contact QP keeps the centre of pressure inside its margin where exact inverse
+dynamics leaves the foot, and that the measured-state planner only proposes cubics that are
+contact-valid and mode-invariant by checks independent of its own batched evaluation.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gbmpc.analysis.survival import Scenario, run_scenario
+from gbmpc.graph import GraphSpec, build_graph
+from gbmpc.model import Biped
+from gbmpc.realtime.contact_qp import ContactLimits
+from gbmpc.replan import MeasuredStatePlanner
+from gbmpc.simulate import Push
+from gbmpc.transition import cubic, mode_invariance
+
+ROOT = Path(__file__).resolve().parents[1]
+BIPED = Biped()
+
+
+@pytest.fixture(scope="module")
+def graph():
+    return build_graph(GraphSpec.from_toml(ROOT / "configs" / "paper.toml"), BIPED)
+
+
+def _pushed(graph, law, impulse, phase, steps=6, gait="slow"):
+    sc = Scenario(motion=gait, start=f"{gait}.a", steps=steps, push_step=1)
+    nominal, _ = run_scenario(graph, sc, law, biped=BIPED)
+    t1, t2 = nominal.events[0].t, nominal.events[1].t
+    tp = t1 + phase * (t2 - t1)
+    traj, ctl = run_scenario(graph, sc, law, biped=BIPED, pushes=(Push(tp, impulse),))
+    return traj, ctl, tp
+
+
+def test_a_push_that_tips_the_reanchor_law_is_survived_by_the_contact_laws(graph):
+    """Slow gait, −10 N s on the torso at mid-step: the re-anchoring law's CoP leaves the foot;
+    the contact QP, and the QP with measured-state decisions, walk 6 more steps."""
+    old, _, tp = _pushed(graph, "reanchor", -10.0, 0.5)
+    assert old.fell and old.failure == "CoP outside the foot"
+    assert tp < old.fail_time < tp + 0.1  # within 100 ms of the push
+    for law in ("qp", "mpc"):
+        new, _, _ = _pushed(graph, law, -10.0, 0.5)
+        assert not new.fell, (law, new.failure_detail)
+        assert len(new.events) == 6
+        assert new.distance > 2.5  # walking on (6 slow steps ≈ 3.7 m; not standing still)
+
+
+def test_the_qp_keeps_the_cop_inside_its_margin_at_every_tick(graph):
+    """At every control tick of the pushed run (the plant's CoP for the input computed there),
+    the CoP is within the QP's margin; the same push under exact inverse dynamics puts it off
+    the foot."""
+    lim = ContactLimits()
+    p = BIPED.params
+    traj, ctl, tp = _pushed(graph, "qp", -10.0, 0.5, steps=3)
+    assert not traj.fell
+    assert ctl.summary()["events"]["impact"] >= 3
+    on_tick = np.abs(traj.t * 1000.0 - np.round(traj.t * 1000.0)) < 1e-6
+    after = on_tick & (traj.t > tp)
+    cop = traj.cop[after]
+    assert cop.size > 500
+    lo, hi = -p.foot_heel + lim.cop_margin, p.foot_toe - lim.cop_margin
+    assert np.all(cop >= lo - 1e-6) and np.all(cop <= hi + 1e-6)
+    # the margin is reached: the constraint did the work (the plain law leaves the foot)
+    assert cop.min() <= lo + 1e-6
+    N = traj.force[after, 1]
+    assert np.all(N >= lim.normal_min - 1e-6)
+    assert np.all(np.abs(traj.force[after, 0]) <= lim.mu * N + 1e-6)
+
+
+def test_planner_choices_are_valid_by_independent_checks(graph):
+    """From a pushed state the planner's cubic satisfies the contact limits on a dense grid
+    (single-state ground reaction, not the batched kernels) and the full mode-invariance
+    diagnostic, and its cost is no worse than the subgraph's own edge from that state."""
+    planner = MeasuredStatePlanner(graph, BIPED)
+    o = planner.options
+    sub = graph.subgraphs["slow"]
+    a = int(np.flatnonzero(graph.names == "slow.a")[0])
+    x = graph.states[a].copy()
+    x[5] += 0.4  # the torso rate after a forward push
+    plan = planner.decide(x, "L", sub)
+    assert plan.feasible and plan.valid >= 1
+    p = BIPED.params
+    x1 = graph.states[plan.node]
+    for t in np.linspace(0.0, plan.h, 201):
+        q, qd, v = cubic(x, x1, plan.h, float(t))
+        gr = BIPED.ground_reaction(q, qd, v, "L")
+        fx, n = gr.force
+        assert n >= o.normal_min - 1e-6
+        assert abs(fx) <= o.mu * n + 1e-6
+        assert -p.foot_heel + o.cop_margin - 1e-3 <= gr.cop <= p.foot_toe - o.cop_margin + 1e-3
+    pre = graph.kinds[plan.node] == "pre_impact"
+    mi = mode_invariance(BIPED, x, x1, plan.h, "L", pre_impact_end=pre)
+    assert mi.ok
+    # the choice is the cheapest candidate that is contact-valid and (by the full diagnostic)
+    # mode-invariant, over the whole grid
+    cand = planner.candidates(sub, "L")
+    nodes = np.repeat(cand, len(o.h_grid))
+    hs = np.tile(np.asarray(o.h_grid), cand.size)
+    J, viol = planner.evaluate(x, "L", sub, nodes, hs)
+    ok = [
+        bool(viol[i] == 0.0)
+        and bool(
+            mode_invariance(
+                BIPED,
+                x,
+                graph.states[nodes[i]],
+                hs[i],
+                "L",
+                pre_impact_end=bool(graph.kinds[nodes[i]] == "pre_impact"),
+            ).ok
+        )
+        for i in range(nodes.size)
+    ]
+    assert plan.cost == pytest.approx(float(np.min(J[np.array(ok)])), rel=1e-12)
