@@ -440,8 +440,9 @@ def test_optimize_tiny_budget_not_worse_after_refinement(biped, fast):
 def test_gait_for_speed_rejects_bad_speed(biped):
     from gbmpc.gait import gait_for_speed
 
-    with pytest.raises(ValueError, match="speed must be a positive number"):
-        gait_for_speed(biped, -0.5)
+    # negative speeds walk backward (gbmpc.gait.speed); zero is the stand-still motion
+    with pytest.raises(ValueError, match="speed must be a finite number with"):
+        gait_for_speed(biped, 0.0)
 
 
 @pytest.mark.parametrize("name", ["slow_paper", "fast_paper"])

@@ -9,7 +9,7 @@ Sub-commands
     stand (three steps each), write Fig. 4–7 analogues, joint plots, ``walk.gif`` and
     ``summary.json`` to ``--out``.
 ``gbmpc gait --gamma 6000 --profile physical --out gaits/slow.json``
-    Optimise a gait (III-D) and save it as JSON (``--speed 0.6``: find the γ of that speed).
+    Optimise a gait (III-D) and save it as JSON (``--speed 0.6``: the gait designed for that speed).
 ``gbmpc build --config configs/paper.toml --out graphs/paper.npz``
     Build the offline graph (III-E): edges, DP per motion, checks; print a summary.
 ``gbmpc inspect graphs/paper.npz``
@@ -164,31 +164,19 @@ def _cmd_demo(args) -> int:
 
 
 def _cmd_gait(args) -> int:
-    from dataclasses import replace
+    from gbmpc.gait import run_design
 
-    from tqdm import tqdm
-
-    from gbmpc import Biped
-    from gbmpc.gait import GaitDesign, gait_for_speed, optimize_gait
-
-    design = GaitDesign.from_toml(args.config) if args.config else GaitDesign()
-    over = {
-        k: getattr(args, k)
-        for k in ("gamma", "profile", "cost", "seed")
-        if getattr(args, k) is not None
-    }
-    design = replace(design, **over)
-    biped = Biped()
     t0 = time.perf_counter()
-    if args.speed is not None:
-        gait = gait_for_speed(biped, args.speed, design)
-    else:
-        budget = design.starts * (design.restarts + 1) * (design.maxfev + 1) + 4000
-        with tqdm(total=budget, desc=f"gait γ={design.gamma:g}", unit="eval") as bar:
-            gait = optimize_gait(biped, design, progress=bar.update)
+    gait = run_design(
+        gamma=args.gamma,
+        profile=args.profile,
+        out=args.out,
+        speed=args.speed,
+        config=args.config,
+        cost=args.cost,
+        seed=args.seed,
+    )
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    gait.to_json(out)
     m = gait.metrics
     print(
         f"wrote {out} in {time.perf_counter() - t0:.1f} s: γ = {gait.gamma:g}, "
@@ -196,6 +184,11 @@ def _cmd_gait(args) -> int:
         f"m/s, step = {m.get('step_length', float('nan')):.3f} m, J_exact = "
         f"{m.get('J_cycle_exact', float('nan')):.1f}, J_midpoint = "
         f"{m.get('J_cycle_midpoint', float('nan')):.1f}"
+        + (
+            f", effort/distance = {m['effort_per_distance_exact']:.2f}"
+            if args.speed is not None
+            else ""
+        )
     )
     return 0
 
@@ -260,7 +253,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("gait", help="optimise a gait cycle (III-D) and save it as JSON")
     p.add_argument("--config", help="TOML gait design (configs/gait_*.toml)")
     p.add_argument("--gamma", type=float, help="walking-distance weight γ ≥ 0")
-    p.add_argument("--speed", type=float, help="target speed [m/s]: find γ by bisection")
+    p.add_argument(
+        "--speed",
+        type=float,
+        help="target speed [m/s] (negative: backward): the speed family's gait (speed as a "
+        "constraint, effort per distance minimised)",
+    )
     p.add_argument("--profile", choices=("physical", "paper"))
     p.add_argument("--cost", choices=("exact", "midpoint"))
     p.add_argument("--seed", type=int)

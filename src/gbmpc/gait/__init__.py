@@ -27,8 +27,10 @@ refinement is kept only when it is feasible and not worse.  Continuation in gamm
 from another gait) and the library consistency check are in :mod:`gbmpc.gait.optimize`.
 
 Modules: ``design`` (GaitDesign), ``result`` (Gait, JSON schema ``gbmpc.gait/1``), ``problem``
-(parameterisation, batched evaluation), ``optimize``, ``motions`` (III-F cycle controller,
-stand-still, the ``gbmpc gait`` entry :func:`run_design`).
+(parameterisation, batched evaluation), ``optimize``, ``speed`` (gaits for a target speed:
+speed as an equality constraint, effort per distance, continuation along speed),
+``motions`` (III-F cycle controller, stand-still, the ``gbmpc gait`` entry
+:func:`run_design`).
 
 JSON schema ``gbmpc.gait/1``::
 
@@ -42,7 +44,14 @@ T1 = T = the self-loop time).
 
 from __future__ import annotations
 
-from gbmpc.gait.design import COSTS, PROFILES, GaitDesign, InfeasibleGaitError
+from gbmpc.gait.design import (
+    COSTS,
+    PROFILES,
+    GaitDesign,
+    InfeasibleGaitError,
+    StartSpec,
+    read_config,
+)
 from gbmpc.gait.motions import CycleController, run_design, stand_still
 from gbmpc.gait.optimize import (
     ConsistencyReport,
@@ -55,6 +64,7 @@ from gbmpc.gait.optimize import (
 )
 from gbmpc.gait.problem import CycleProblem, decode, leg_ik
 from gbmpc.gait.result import NZ, SCHEMA, WAYPOINTS, Gait, Waypoint
+from gbmpc.gait.speed import continuation_path, design_for_speed, speed_base, speed_family
 
 __all__ = [
     "GaitDesign",
@@ -79,4 +89,10 @@ __all__ = [
     "leg_ik",
     "gait_from_z",
     "run_design",
+    "StartSpec",
+    "read_config",
+    "continuation_path",
+    "design_for_speed",
+    "speed_base",
+    "speed_family",
 ]

@@ -8,14 +8,21 @@ import numpy as np
 
 from gbmpc import constraints as cons
 
-__all__ = ["GaitDesign", "InfeasibleGaitError", "PROFILES", "COSTS"]
+__all__ = ["GaitDesign", "StartSpec", "read_config", "InfeasibleGaitError", "PROFILES", "COSTS"]
 
 PROFILES = ("paper", "physical")
 COSTS = ("exact", "midpoint")
 
 
 class InfeasibleGaitError(RuntimeError):
-    """The optimiser found no gait that meets the design's constraints."""
+    """The optimiser found no gait that meets the design's constraints.
+
+    Attributes (set by :func:`gbmpc.gait.optimize_gait`): ``violated`` (``{channel: scaled
+    margin}`` of the violated constraints) and ``gait`` (the best gait found).
+    """
+
+    violated: dict = {}
+    gait = None
 
 
 def _real(name, v, lo=None, hi=None, lo_open=False):
@@ -85,6 +92,16 @@ class GaitDesign:
         SLSQP settings.
     seed : int
         Seed of the perturbed starts.
+    speed : float or None
+        Target speed v* [m/s] (negative: walking backward).  None: the paper's objective
+        J_cycle (17) with weight ``gamma``.  Set: the speed ``step / T`` is an equality
+        constraint (within ``speed_tol``) and the objective is the effort per distance
+        ``E / |step|`` with ``E`` the transition cost of the half cycle (``gamma`` unused);
+        at a fixed speed this is the effort per time divided by ``|v*|``, so both choices
+        have the same optimum.
+    speed_tol : float
+        Accepted ``|step / T - v*|`` of a speed design [m/s] (the optimiser holds it as an
+        equality; this is the re-check's tolerance).
     """
 
     gamma: float = 6000.0
@@ -121,6 +138,8 @@ class GaitDesign:
     slsqp_maxiter: int = 300
     slsqp_ftol: float = 1e-8
     seed: int = 0
+    speed: float | None = None
+    speed_tol: float = 1e-4
 
     def __post_init__(self) -> None:
         g = _real("gamma", self.gamma)
@@ -186,6 +205,14 @@ class GaitDesign:
         _real("penalty", self.penalty, lo=0.0, lo_open=True)
         _real("safety", self.safety, lo=0.0)
         _real("slsqp_ftol", self.slsqp_ftol, lo=0.0, lo_open=True)
+        if self.speed is not None:
+            v = _real("speed", self.speed, lo=-2.0, hi=3.0)
+            if abs(v) < 0.02:
+                raise ValueError(
+                    f"GaitDesign.speed must satisfy |speed| >= 0.02 m/s (stand still is the "
+                    f"stand-still motion), got {self.speed!r}"
+                )
+        _real("speed_tol", self.speed_tol, lo=0.0, lo_open=True, hi=0.05)
 
     @property
     def objective(self) -> str:
@@ -236,4 +263,76 @@ class GaitDesign:
 
         with open(path, "rb") as fh:
             d = tomllib.load(fh)
+        if "gait" not in d:
+            d = {k: v for k, v in d.items() if k != "start"}
         return cls.from_dict(d.get("gait", d))
+
+
+@dataclass(frozen=True)
+class StartSpec:
+    """Where an optimisation starts (the ``[start]`` table of a gait config).
+
+    Parameters
+    ----------
+    warm_start : tuple of str
+        Gait JSON files to start from (continuation), absolute or as resolved relative to the
+        config file.
+    include_guess : bool
+        Also start from the built-in guess.
+    found_by : str
+        How the gait this config reproduces was found (documentation, echoed by the CLI).
+    """
+
+    warm_start: tuple[str, ...] = ()
+    include_guess: bool = True
+    found_by: str = ""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.warm_start, str) or not all(isinstance(p, str) for p in self.warm_start):
+            raise ValueError(
+                f"StartSpec.warm_start must be a list of gait JSON paths, got {self.warm_start!r}"
+            )
+        if not isinstance(self.include_guess, bool):
+            raise ValueError(
+                f"StartSpec.include_guess must be true or false, got {self.include_guess!r}"
+            )
+        if not self.warm_start and not self.include_guess:
+            raise ValueError("StartSpec.include_guess = false needs at least one warm_start")
+
+    def initial(self):
+        """The warm-start gaits (list of :class:`gbmpc.gait.Gait`), read from their files."""
+        from gbmpc.gait.result import Gait
+
+        return [Gait.from_json(p) for p in self.warm_start]
+
+
+def read_config(path) -> tuple[GaitDesign, StartSpec]:
+    """A gait config: the design (``[gait]``) and where to start (``[start]``, optional).
+
+    ``[start] warm_start`` (a path or a list of paths) is resolved relative to the config
+    file, so ``configs/gait_slow.toml`` can name ``../gaits/slow.json``.
+    """
+    import tomllib
+    from pathlib import Path
+
+    path = Path(path)
+    with open(path, "rb") as fh:
+        d = tomllib.load(fh)
+    st = dict(d.get("start", {}))
+    bad = set(st) - {"warm_start", "include_guess", "found_by"}
+    if bad:
+        raise ValueError(f"{path}: unknown [start] settings {sorted(bad)}")
+    ws = st.get("warm_start", [])
+    ws = [ws] if isinstance(ws, str) else list(ws)
+    if not all(isinstance(p, str) for p in ws):
+        raise ValueError(f"{path}: [start] warm_start must be a path or a list of paths")
+    resolved = tuple(str((path.parent / p).resolve()) for p in ws)
+    for p in resolved:
+        if not Path(p).is_file():
+            raise ValueError(f"{path}: [start] warm_start file {p} does not exist")
+    spec = StartSpec(
+        warm_start=resolved,
+        include_guess=st.get("include_guess", True),
+        found_by=str(st.get("found_by", "")),
+    )
+    return GaitDesign.from_toml(path), spec

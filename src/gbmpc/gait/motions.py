@@ -130,40 +130,70 @@ def run_design(
     config=None,
     progress: bool = True,
     biped=None,
+    cost: str | None = None,
+    seed: int | None = None,
 ) -> Gait:
-    """What ``gbmpc gait --gamma 6000 --profile physical --out gaits/slow.json`` does.
+    """What ``gbmpc gait`` does: read the config, optimise, write the JSON atomically.
 
-    Builds the design from ``config`` (TOML) or the defaults, overrides gamma and profile,
-    optimises (or bisects on gamma for ``speed``) with a tqdm progress bar, and writes the
-    JSON to ``out``.
+    The design comes from ``config`` (TOML, :func:`gbmpc.gait.design.read_config`: its
+    ``[start]`` table names warm starts, e.g. the shipped gait the config reproduces) or the
+    defaults; ``gamma``, ``profile``, ``cost``, ``seed`` override it.  With ``speed`` the
+    gait is the speed family's gait at that speed (:func:`gbmpc.gait.speed.design_for_speed`:
+    the continuation chain from its anchor), on the physical design of ``config`` or, without
+    one, :func:`gbmpc.gait.speed.speed_base`.
     """
+    import os
+    import tempfile
     from dataclasses import replace
+    from pathlib import Path
 
-    from gbmpc.gait.design import GaitDesign
-    from gbmpc.gait.optimize import gait_for_speed, optimize_gait
+    from gbmpc.gait.design import GaitDesign, StartSpec, read_config
+    from gbmpc.gait.optimize import optimize_gait
+    from gbmpc.gait.speed import design_for_speed, speed_base
     from gbmpc.model import Biped
 
     biped = biped or Biped()
-    d = GaitDesign.from_toml(config) if config is not None else GaitDesign()
+    if config is not None:
+        d, start = read_config(config)
+    else:
+        d, start = (speed_base() if speed is not None else GaitDesign()), StartSpec()
     if profile is not None and profile != d.profile:
         d = replace(d, profile=profile, cost=None)
-    if gamma is not None:
-        d = replace(d, gamma=float(gamma))
+    over = {k: v for k, v in (("gamma", gamma), ("cost", cost), ("seed", seed)) if v is not None}
+    d = replace(d, **over)
     bar = None
     if progress:
         from tqdm import tqdm
 
-        total = d.starts * (d.restarts + 1) * (d.maxfev + 1)
-        bar = tqdm(total=total, desc=f"gait gamma={d.gamma:g}", unit="eval", smoothing=0.05)
+        total = None if speed is not None else d.starts * (d.restarts + 1) * (d.maxfev + 1)
+        desc = f"gait v*={speed:+g} m/s" if speed is not None else f"gait gamma={d.gamma:g}"
+        bar = tqdm(total=total, desc=desc, unit="eval", smoothing=0.05)
     try:
         cb = bar.update if bar is not None else None
         if speed is not None:
-            g = gait_for_speed(biped, speed, d, progress=cb)
+            g = design_for_speed(biped, speed, d, progress=cb)
         else:
-            g = optimize_gait(biped, d, progress=cb)
+            g = optimize_gait(
+                biped,
+                d,
+                initial=start.initial() or None,
+                include_guess=start.include_guess,
+                progress=cb,
+            )
+            if start.found_by:
+                g.metrics["found_by"] = start.found_by
     finally:
         if bar is not None:
             bar.close()
     if out is not None:
-        g.to_json(out)
+        out = Path(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
+        os.close(fd)
+        try:
+            g.to_json(tmp)
+            os.replace(tmp, out)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
     return g

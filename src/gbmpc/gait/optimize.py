@@ -67,17 +67,27 @@ def _slsqp(problem, z0, design):
             z = z0 + y * scale
             Zs = np.vstack([z, z + np.diag(eps * scale)])
             r = problem.evaluate(Zs)
-            J, C = r[key] / jscale, r["C"] - design.safety
+            J, C, S = r[key] / jscale, r["C"] - design.safety, r["S"]
             cache.clear()
-            cache[k] = (J[0], C[0], (J[1:] - J[0]) / eps, ((C[1:] - C[0]) / eps).T)
+            cache[k] = (
+                J[0],
+                C[0],
+                (J[1:] - J[0]) / eps,
+                ((C[1:] - C[0]) / eps).T,
+                S[:1],
+                ((S[1:] - S[0]) / eps)[None, :],
+            )
         return cache[k]
 
+    cons_ = [{"type": "ineq", "fun": lambda y: both(y)[1], "jac": lambda y: both(y)[3]}]
+    if design.speed is not None:
+        cons_.append({"type": "eq", "fun": lambda y: both(y)[4], "jac": lambda y: both(y)[5]})
     r = minimize(
         lambda y: both(y)[0],
         np.zeros_like(z0),
         jac=lambda y: both(y)[2],
         method="SLSQP",
-        constraints=[{"type": "ineq", "fun": lambda y: both(y)[1], "jac": lambda y: both(y)[3]}],
+        constraints=cons_,
         options={"maxiter": design.slsqp_maxiter, "ftol": design.slsqp_ftol},
     )
     r.x = z0 + r.x * scale
@@ -85,9 +95,13 @@ def _slsqp(problem, z0, design):
 
 
 def _score(problem, z):
-    """(objective, worst scaled constraint) at z."""
+    """(objective, worst scaled constraint) at z (the speed residual counts as a constraint)."""
     r = problem.evaluate(z)
-    return float(r[problem.objective_key()][0]), float(np.min(r["C"][0]))
+    cmin = float(np.min(r["C"][0]))
+    d = problem.design
+    if d.speed is not None:
+        cmin = min(cmin, d.speed_tol / 1e-3 - abs(float(r["S"][0])))
+    return float(r[problem.objective_key()][0]), cmin
 
 
 def optimize_gait(
@@ -245,13 +259,16 @@ def optimize_gait(
         optimiser=dict(
             chosen=chosen,
             J_nelder_mead=J_nm,
-            J_refined=float(gait.metrics["J_cycle_" + design.objective])
+            J_refined=_objective_value(gait, design)
             if chosen.startswith("slsqp")
             else (history[-1]["J"] if design.refine else None),
             refined_success=refined_ok,
             refined_not_worse=bool(
                 not design.refine
-                or (chosen.startswith("slsqp") and gait.J_cycle <= J_nm + 1e-9 * abs(J_nm))
+                or (
+                    chosen.startswith("slsqp")
+                    and _objective_value(gait, design) <= J_nm + 1e-9 * abs(J_nm)
+                )
                 or c_nm < 0.0
                 or not chosen.startswith("slsqp")
             ),
@@ -267,11 +284,24 @@ def optimize_gait(
     )
     if strict and not m["feasible"]:
         bad = {k: v for k, v in m["margins_scaled"].items() if v < -1e-6}
-        raise InfeasibleGaitError(
-            f"no feasible gait found for gamma = {design.gamma:g} ({design.profile} profile): "
+        what = f"gamma = {design.gamma:g}"
+        if design.speed is not None:
+            what = f"speed = {design.speed:g} m/s"
+        exc = InfeasibleGaitError(
+            f"no feasible gait found for {what} ({design.profile} profile): "
             f"violated constraints (scaled margins) {bad}"
         )
+        exc.violated = bad
+        exc.gait = gait
+        raise exc
     return gait
+
+
+def _objective_value(gait: Gait, design: GaitDesign) -> float:
+    """The optimised objective of ``gait``: J_cycle, or effort per distance (speed design)."""
+    if design.speed is not None:
+        return float(gait.metrics["effort_per_distance_" + design.objective])
+    return float(gait.metrics["J_cycle_" + design.objective])
 
 
 def gait_from_z(biped, z, design: GaitDesign) -> Gait:
@@ -389,6 +419,11 @@ def evaluate_gait(biped, gait: Gait, design: GaitDesign | None = None, dense: in
     mi = tr.mode_invariance(biped, xs[:-1], xs[1:], hs, "L", pre_impact_end=[False, True])
     step = float(np.sum(pr_e))
     gm = float(gait.gamma)
+    astep = abs(step)
+    if design.speed is not None:
+        # the speed equality as a margin (scaled: 1 = 1 mm/s), always active
+        scaled["speed"] = float((design.speed_tol - abs(step / T - design.speed)) / 1e-3)
+        margins_si["speed"] = scaled["speed"] * 1e-3
     feasible = all(v >= -1e-6 for v in scaled.values()) and bool(np.all(mi.ok))
     m = gait.metrics
     m.update(
@@ -404,8 +439,12 @@ def evaluate_gait(biped, gait: Gait, design: GaitDesign | None = None, dense: in
         step_length=step,
         step_period=T,
         cadence=1.0 / T,
-        torque_cost_per_m=float(r["exact"][0].sum() / step) if step > 0 else None,
-        cost_of_transport=work / (W * step) if step > 0 else None,
+        torque_cost_per_m=float(r["exact"][0].sum() / astep) if astep > 0 else None,
+        effort_per_distance_exact=float(np.sum(c_ex) / astep) if astep > 0 else None,
+        effort_per_distance_midpoint=float(np.sum(c_mid) / astep) if astep > 0 else None,
+        cost_of_transport=work / (W * astep) if astep > 0 else None,
+        froude=float((step / T) ** 2 / (biped.params.gravity * biped.params.leg_length)),
+        target_speed=design.speed,
         peak_torques=[float(x) for x in np.max(np.abs(u_), axis=0)],
         min_normal_force=float(F[:, 1].min()),
         min_normal_fraction=float(F[:, 1].min() / W),
@@ -425,7 +464,7 @@ def evaluate_gait(biped, gait: Gait, design: GaitDesign | None = None, dense: in
         margins=margins_si,
         margins_scaled=scaled,
         margin_times={k: [v[1], v[2]] for k, v in margins.items()},
-        active_constraints=sorted(k for k, v in scaled.items() if v < active_tol),
+        active_constraints=sorted(k for k, v in scaled.items() if v < active_tol and k != "speed"),
         feasible=bool(feasible),
         max_abs_joint_angle=float(np.max(np.abs(q_))),
         duration=float(tt[-1]),
@@ -536,44 +575,18 @@ def consistency_check(
     return ConsistencyReport(ok=False, table=tab, violations=viol, repairs=repairs, gaits=gaits)
 
 
-def gait_for_speed(
-    biped,
-    speed: float,
-    design: GaitDesign | None = None,
-    gamma_bounds=(2000.0, 20000.0),
-    tol: float = 0.01,
-    max_iter: int = 8,
-    progress=None,
-) -> Gait:
-    """Find the gamma whose optimal gait walks at ``speed`` [m/s], by bisection.
+def gait_for_speed(biped, speed: float, design: GaitDesign | None = None, progress=None) -> Gait:
+    """The gait designed for ``speed`` [m/s] (negative: backward).
 
-    Each bisection step warm-starts from the nearest gait found so far (continuation).
+    Speed is a constraint of the design and effort per distance is minimised
+    (:func:`gbmpc.gait.speed.design_for_speed`: the family's continuation chain).  This
+    replaces the former bisection on γ, which assumed the optimal speed to be continuous and
+    monotone in γ: it is not (plateaus near 0.72 m/s for γ 8000-20000, then a jump to
+    1.67 m/s), so a bisection could return a gait far from the asked speed.
     """
-    if not (np.isfinite(speed) and speed > 0):
-        raise ValueError(f"speed must be a positive number, got {speed!r}")
-    design = design or GaitDesign()
-    lo, hi = gamma_bounds
-    found = {}
+    from gbmpc.gait.speed import design_for_speed, speed_base
 
-    def run(gm):
-        warm = [found[k] for k in sorted(found, key=lambda k: abs(k - gm))[:1]]
-        g = optimize_gait(
-            biped, replace(design, gamma=float(gm)), initial=warm or None, progress=progress
-        )
-        found[gm] = g
-        return g
-
-    g_lo, g_hi = run(lo), run(hi)
-    if not (g_lo.speed <= speed <= g_hi.speed):
-        raise ValueError(
-            f"speed {speed:g} m/s is outside [{g_lo.speed:.3f}, {g_hi.speed:.3f}] m/s "
-            f"reached for gamma in [{lo:g}, {hi:g}]"
-        )
-    g = g_lo
-    for _ in range(max_iter):
-        mid = 0.5 * (lo + hi)
-        g = run(mid)
-        if abs(g.speed - speed) <= tol:
-            break
-        lo, hi = (mid, hi) if g.speed < speed else (lo, mid)
-    return g
+    v = float(speed) if isinstance(speed, (int, float)) else float("nan")
+    if not np.isfinite(v) or abs(v) < 0.02:
+        raise ValueError(f"speed must be a finite number with |speed| >= 0.02 m/s, got {speed!r}")
+    return design_for_speed(biped, v, design or speed_base(), progress=progress)

@@ -185,9 +185,15 @@ class CycleProblem:
             parts.append(self._certified(x0, x1, hs, bad.reshape(M, -1).any(axis=1)))
         C = np.concatenate(parts, axis=1)
         C = np.where(np.isfinite(C) & ~bad.reshape(M, -1).any(axis=1)[:, None], C, -1e3)
+        apr = np.maximum(np.abs(pr), 1e-3)
+        vstar = self.design.speed
         out = dict(
             J_exact=exact.sum(1) - gam * pr,
             J_midpoint=mid.sum(1) - gam * pr,
+            # effort per distance and the scaled speed residual (1 = 1 mm/s) of a speed design
+            E_exact=exact.sum(1) / apr,
+            E_midpoint=mid.sum(1) / apr,
+            S=(pr / T - (0.0 if vstar is None else vstar)) / 1e-3,
             exact=exact,
             midpoint=mid,
             Pr=pr,
@@ -232,7 +238,8 @@ class CycleProblem:
         return out
 
     def objective_key(self) -> str:
-        return f"J_{self.design.objective}"
+        """``J_<cost>`` (J_cycle, eq. 17) or, for a speed design, ``E_<cost>`` (per metre)."""
+        return f"{'J' if self.design.speed is None else 'E'}_{self.design.objective}"
 
     def penalised(self, z) -> float:
         r = self.evaluate(z)
@@ -240,6 +247,9 @@ class CycleProblem:
         C = r["C"][0]
         viol = np.maximum(0.0, self.design.safety - C)
         val = J + self.design.penalty * float(viol @ viol)
+        if self.design.speed is not None:
+            sr = r["S"][0]
+            val += self.design.penalty * float(sr * sr) if np.isfinite(sr) else 1e12
         return float(val) if np.isfinite(val) else 1e12
 
     # -- a guess
@@ -247,6 +257,12 @@ class CycleProblem:
         """A plausible walking start: hip at guess_hip, steps of guess_step."""
         d, b = self.design, self.biped
         s, T, T1, y = d.guess_step, d.guess_T, d.guess_T1, d.guess_hip
+        if d.speed is not None:
+            # the step of the guess at the target speed, backward for v* < 0 (the swing foot
+            # lands behind the stance foot); T1 keeps its fraction of T
+            s = float(np.sign(d.speed)) * d.guess_step
+            T_new = float(np.clip(d.guess_step / abs(d.speed), T1 + d.h_min, d.T_bounds[1]))
+            T1, T = T1 * T_new / T, T_new
         v = s / T
         tb = 0.05
         # x_c: stance ankle s/2 behind the hip, swing ankle s/2 ahead, both at -y
@@ -257,7 +273,7 @@ class CycleProblem:
         # x_b: stance ankle slightly behind the hip, swing ankle 0.08 m up, 0.05 ahead
         tb_b = tb
         hl, kl, _ = leg_ik(b, np.array([-0.05, -y]), tb_b)
-        hr, kr, _ = leg_ik(b, np.array([0.05, -y + 0.08]), tb_b)
+        hr, kr, _ = leg_ik(b, np.array([0.05 * np.sign(s), -y + 0.08]), tb_b)
         qb = np.array([tb_b, hl, hr, kl, kr])
         qdb = self._velocity(qb, v, np.array([2.0 * v, 0.0]))
         return np.concatenate([qb, qdb, qc_params, qdc, [T1, T]])
