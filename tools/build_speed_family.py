@@ -67,6 +67,70 @@ def row_of(v, g) -> dict:
     )
 
 
+GRAPH_HEADER = """# Graph of the speed family: one motion per commanded speed (gaits/speeds/,
+# built by tools/build_speed_family.py) plus stand-still.  Written by
+#   .venv/bin/python tools/build_speed_family.py --graph-config configs/speeds.toml
+# A speed motion's edge weight is (S1) of gbmpc.graph.speeds,
+#   w_e = c_e - gamma * Pr_e + time_weight * h_e,   time_weight = gamma * speed,
+# i.e. the effort minus gamma times the progress against a reference moving at the commanded
+# speed; gamma is fitted to the family so that each motion's own gait is the cheapest half
+# cycle of the family under its cost (fit interval and margin in the comments), plus the
+# quadratic tracking term speed_weight * (Pr_e - speed * h_e)^2.  Stand-still prices every
+# metre walked (speed = 0, distance_weight * |Pr_e|): the cheapest way to stand is to stop.
+# Build: gbmpc build --config configs/speeds.toml --out graphs/speeds.npz
+N = 100
+profile = "physical"
+cost = "exact"
+mu = 0.8
+stand_still_h = 0.5
+
+[[motions]]
+name = "stand"
+gamma = 0.0
+gait = "%s"
+speed = 0.0
+distance_weight = %r
+"""
+
+
+def motion_name(v: float) -> str:
+    """Motion name of a commanded speed: fwd_0_50, back_0_30."""
+    return ("fwd_" if v > 0 else "back_") + f"{abs(v):.2f}".replace(".", "_")
+
+
+def write_graph_config(
+    gait_dir: Path, out: Path, lo: float, hi: float, stand_weight: float, kappa_min: float = 0.0
+):
+    """configs/speeds.toml: the family's gaits in [lo, hi] with fitted gamma, plus stand."""
+    from gbmpc.gait import Gait
+    from gbmpc.graph.speeds import fit_speed_costs
+    from gbmpc.model import Biped
+
+    grid = [round(k / 10.0, 9) for k in range(int(round(lo * 10)), int(round(hi * 10)) + 1)]
+    grid = [v for v in grid if abs(v) > 1e-9 and (gait_dir / f"v{v:+.2f}.json").exists()]
+    gaits = [Gait.from_json(str(gait_dir / f"v{v:+.2f}.json")) for v in grid]
+    fits = fit_speed_costs(Biped(), gaits, kappa_min)
+    rel = os.path.relpath(gait_dir, out.parent)
+    stand = os.path.relpath(gait_dir.parent / "stand.json", out.parent)
+    text = GRAPH_HEADER % (stand, float(stand_weight))
+    for v, f in zip(grid, fits, strict=True):
+        text += (
+            f"\n# gamma in [{f.lo:.6g}, {f.hi:.6g}], margin {f.margin:.4g}"
+            f"{'' if f.ok else ' (NOT on the lower hull: the cost cannot single it out)'}\n"
+            f'[[motions]]\nname = "{motion_name(v)}"\ngamma = {f.gamma!r}\n'
+            f'gait = "{rel}/v{v:+.2f}.json"\nspeed = {v!r}\n'
+            f"time_weight = {f.time_weight!r}\n"
+            + (f"speed_weight = {f.speed_weight!r}\n" if f.speed_weight else "")
+        )
+    _atomic_write(out, text)
+    for v, f in zip(grid, fits, strict=True):
+        print(
+            f"{motion_name(v):10s} gamma {f.gamma:10.2f} in [{f.lo:.2f}, {f.hi:.2f}] "
+            f"margin {f.margin:.3g}"
+        )
+    return fits
+
+
 def main(argv=None) -> int:
     from tqdm import tqdm
 
@@ -77,7 +141,28 @@ def main(argv=None) -> int:
     ap.add_argument("--min", type=float, default=-1.0, help="lowest speed [m/s]")
     ap.add_argument("--max", type=float, default=1.8, help="highest speed [m/s]")
     ap.add_argument("--out-dir", default=str(ROOT / "gaits" / "speeds"))
+    ap.add_argument(
+        "--graph-config",
+        help="only write this graph config (e.g. configs/speeds.toml) from the gaits in "
+        "--out-dir: speeds --graph-min..--graph-max with fitted costs, plus stand-still",
+    )
+    ap.add_argument("--graph-min", type=float, default=-0.3)
+    ap.add_argument("--graph-max", type=float, default=1.0)
+    ap.add_argument("--stand-weight", type=float, default=1.0e5, help="lambda of stand-still [1/m]")
+    ap.add_argument(
+        "--kappa-min", type=float, default=1.0e4, help="smallest kappa of a speed motion"
+    )
     a = ap.parse_args(argv)
+    if a.graph_config:
+        write_graph_config(
+            Path(a.out_dir),
+            Path(a.graph_config),
+            a.graph_min,
+            a.graph_max,
+            a.stand_weight,
+            a.kappa_min,
+        )
+        return 0
     out = Path(a.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     grid = [round(k / 10.0, 9) for k in range(int(round(a.min * 10)), int(round(a.max * 10)) + 1)]

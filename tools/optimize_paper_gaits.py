@@ -309,9 +309,7 @@ def main(argv=None) -> int:
     outdir.mkdir(parents=True, exist_ok=True)
     profiles = ("physical", "paper") if a.profile == "both" else (a.profile,)
     for p in profiles:
-        optimise_profile(
-            biped, p, outdir, continuation=not a.no_continuation, warm_dir=a.warm_from
-        )
+        optimise_profile(biped, p, outdir, continuation=not a.no_continuation, warm_dir=a.warm_from)
     stand_still(biped).to_json(outdir / "stand.json")
     return 0
 

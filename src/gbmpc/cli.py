@@ -86,6 +86,18 @@ def _cmd_demo(args) -> int:
     from gbmpc import Biped
     from gbmpc.scenario import PaperScenario, run_paper_scenario
 
+    if args.scenario == "speed-ramp":
+        from gbmpc.speed_ramp import run_cli
+
+        code = run_cli(
+            args.graph or "graphs/speeds.npz",
+            args.config or "configs/speeds.toml",
+            args.out,
+            gif=not args.no_gif,
+        )
+        return code if args.strict else 0
+    args.graph = args.graph or "graphs/paper.npz"
+    args.config = args.config or "configs/paper.toml"
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     biped = Biped()
@@ -238,9 +250,26 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="end-to-end demonstration; writes figures and a summary")
     p.add_argument("--out", default="out", help="output folder (created)")
     p.add_argument("--no-gif", action="store_true", help="skip the GIF animation")
-    p.add_argument("--graph", default="graphs/paper.npz", help="graph file (built if missing)")
+    p.add_argument(
+        "--scenario",
+        default="paper",
+        choices=("paper", "speed-ramp"),
+        help="paper: stand → slow → fast → slow → stand; speed-ramp: the speed family's "
+        "graph, stand → up to 1 m/s → down → backward → stop",
+    )
+    p.add_argument(
+        "--graph",
+        default=None,
+        help="graph file (built if missing; default graphs/paper.npz, speed-ramp: "
+        "graphs/speeds.npz)",
+    )
     p.add_argument("--strict", action="store_true", help="exit with status 3 if the robot falls")
-    p.add_argument("--config", default="configs/paper.toml", help="graph spec to build from")
+    p.add_argument(
+        "--config",
+        default=None,
+        help="graph spec to build from (default configs/paper.toml, speed-ramp: "
+        "configs/speeds.toml)",
+    )
     p.add_argument(
         "--law",
         default="reanchor",

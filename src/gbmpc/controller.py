@@ -477,6 +477,22 @@ class GraphController:
         else:
             self._pending = name
 
+    def set_speed(self, v: float) -> str:
+        """Request the speed motion whose commanded speed is nearest ``v`` [m/s].
+
+        The commanded speeds are those stored in the subgraphs (speed motions of
+        ``configs/speeds.toml``; ties: the slower).  No blend: the graph's nodes are the
+        family's waypoints.  Returns the motion requested (see :meth:`set_motion`).
+        """
+        sp = {k: s.speed for k, s in self.graph.subgraphs.items() if s.speed is not None}
+        if not sp:
+            raise ValueError("set_speed needs a graph with speed motions (subgraph speeds)")
+        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+            raise ValueError(f"set_speed: v must be a finite speed [m/s], got {v!r}")
+        name = min(sp, key=lambda k: (abs(sp[k] - v), abs(sp[k])))
+        self.set_motion(name)
+        return name
+
     def distances(self, x, mode: str | None = None):
         """Reset metric ``d(x, x_i)`` to every node (inf for other modes); also dq, dqd."""
         x = check_vector(x, "x", 10)

@@ -21,6 +21,8 @@ __all__ = [
     "plot_graph",
     "plot_waypoints",
     "plot_phase_portrait",
+    "plot_speed_tracking",
+    "plot_speed_family",
 ]
 
 MOTION_COLOURS = ("tab:gray", "tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange")
@@ -360,5 +362,43 @@ def plot_phase_portrait(biped, traj, path=None, motions=None, title=None):
     ax.set_ylabel("y: left → right ankle [m]")
     ax.set_zlabel("kinetic energy [J]")
     ax.set_title(title or "Fig. 7 analogue: phase portrait")
+    fig.tight_layout()
+    return _finish(fig, path)
+
+
+def plot_speed_tracking(t, commanded, achieved, path=None, title="Speed ramp"):
+    """Commanded and achieved speed over time (at every touchdown) [s, m/s]."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9, 3.6))
+    ax.step(t, commanded, where="post", color="k", lw=1.5, label="commanded")
+    ax.plot(t, achieved, "o-", ms=3, color="C1", label="achieved (hip, last 2 steps)")
+    ax.axhline(0.0, color="gray", lw=0.6)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("speed [m/s]")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return _finish(fig, path)
+
+
+def plot_speed_family(rows, path=None, title="Gait family: cost of transport and Froude number"):
+    """Cost of transport and Froude number per speed of a gait family (rows of its index)."""
+    plt = _plt()
+    ok = [r for r in rows if r.get("feasible")]
+    v = np.array([r["speed"] for r in ok])
+    fig, ax = plt.subplots(1, 3, figsize=(12, 3.4))
+    ax[0].plot(v, [r["cost_of_transport"] for r in ok], "o-")
+    ax[0].set_ylabel("mech. cost of transport")
+    ax[1].plot(v, [r["froude"] for r in ok], "o-")
+    ax[1].axhline(0.25, color="gray", ls=":", lw=1)
+    ax[1].set_ylabel("Froude number v²/(g l)")
+    ax[2].plot(v, [r["step_length"] for r in ok], "o-", label="step [m]")
+    ax[2].plot(v, [r["period"] for r in ok], "s-", label="period [s]")
+    ax[2].legend(fontsize=8)
+    for a in ax:
+        a.set_xlabel("speed [m/s]")
+        a.grid(alpha=0.3)
+    fig.suptitle(title)
     fig.tight_layout()
     return _finish(fig, path)

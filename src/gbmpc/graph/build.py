@@ -358,7 +358,19 @@ def build_graph(
     check_impact_structure(E, kinds, n)
     se = SortedEdges(E, n)
     subs = {
-        m.name: solve_dp(E, n, m.gamma, spec.N, spec.cost, sorted_edges=se, progress=progress)
+        m.name: solve_dp(
+            E,
+            n,
+            m.gamma,
+            spec.N,
+            spec.cost,
+            sorted_edges=se,
+            progress=progress,
+            speed=m.speed,
+            speed_weight=m.speed_weight or 0.0,
+            time_weight=m.time_weight or 0.0,
+            distance_weight=m.distance_weight or 0.0,
+        )
         for m in spec.motions
     }
     return Graph(

@@ -93,6 +93,15 @@ class Subgraph:
         run with ``keep_policy=False`` (then :meth:`path` is unavailable; re-solve).
     edges : EdgeSet or None
         The edge set the subgraph refers to (not part of equality).
+    speed : float or None
+        Commanded speed v* [m/s] of a speed motion (None: a γ motion, eq. 14).
+    speed_weight : float
+        Weight of the squared speed deviation ``(Pr_e - v* h_e)^2`` [1/m²] (see
+        :meth:`EdgeSet.weights`).
+    time_weight : float
+        Price of time β: the weights gain ``β h_e``.
+    distance_weight : float
+        λ of the L1 tracking term ``λ |Pr_e - v* h_e|``.
     """
 
     gamma: float
@@ -102,6 +111,10 @@ class Subgraph:
     cost_to_go: np.ndarray
     policy: np.ndarray | None = None
     edges: EdgeSet | None = field(default=None, repr=False, compare=False)
+    speed: float | None = None
+    speed_weight: float = 0.0
+    time_weight: float = 0.0
+    distance_weight: float = 0.0
 
     def __post_init__(self) -> None:
         fe = np.asarray(self.first_edge, dtype=np.int32)
@@ -112,6 +125,22 @@ class Subgraph:
             raise ValueError(f"Subgraph.N must be >= 1, got {self.N}")
         object.__setattr__(self, "N", int(self.N))
         object.__setattr__(self, "gamma", float(self.gamma))
+        if self.speed is not None:
+            if not np.isfinite(self.speed):
+                raise ValueError(f"Subgraph.speed must be finite or None, got {self.speed!r}")
+            object.__setattr__(self, "speed", float(self.speed))
+        sw = float(self.speed_weight)
+        if not np.isfinite(sw) or sw < 0:
+            raise ValueError(f"Subgraph.speed_weight must be finite and >= 0, got {sw!r}")
+        object.__setattr__(self, "speed_weight", sw)
+        tw = float(self.time_weight)
+        if not np.isfinite(tw):
+            raise ValueError(f"Subgraph.time_weight must be finite, got {tw!r}")
+        object.__setattr__(self, "time_weight", tw)
+        dw = float(self.distance_weight)
+        if not np.isfinite(dw) or dw < 0:
+            raise ValueError(f"Subgraph.distance_weight must be finite and >= 0, got {dw!r}")
+        object.__setattr__(self, "distance_weight", dw)
         object.__setattr__(self, "first_edge", fe)
         object.__setattr__(self, "cost_to_go", J)
         if self.policy is not None:
@@ -139,7 +168,17 @@ class Subgraph:
     def with_edges(self, edges: EdgeSet) -> Subgraph:
         """The same subgraph bound to ``edges``."""
         return Subgraph(
-            self.gamma, self.N, self.cost, self.first_edge, self.cost_to_go, self.policy, edges
+            self.gamma,
+            self.N,
+            self.cost,
+            self.first_edge,
+            self.cost_to_go,
+            self.policy,
+            edges,
+            self.speed,
+            self.speed_weight,
+            self.time_weight,
+            self.distance_weight,
         )
 
     def _need_edges(self) -> EdgeSet:
@@ -157,8 +196,16 @@ class Subgraph:
         return nxt
 
     def weights(self) -> np.ndarray:
-        """Edge weights ``c - γ Pr`` of the bound edge set under this subgraph's cost."""
-        return self._need_edges().weights(self.gamma, self.cost)
+        """Edge weights (``c - γ Pr``, plus the speed term of a speed motion) of the bound
+        edge set under this subgraph's cost."""
+        return self._need_edges().weights(
+            self.gamma,
+            self.cost,
+            self.speed,
+            self.speed_weight,
+            self.time_weight,
+            self.distance_weight,
+        )
 
     def path(self, node: int, steps: int | None = None) -> PathResult:
         """The N-step optimal path from ``node`` (its first ``steps`` edges, default N).
@@ -230,6 +277,10 @@ def solve_dp(
     keep_policy: bool = True,
     sorted_edges: SortedEdges | None = None,
     progress: bool = False,
+    speed: float | None = None,
+    speed_weight: float = 0.0,
+    time_weight: float = 0.0,
+    distance_weight: float = 0.0,
 ) -> Subgraph:
     """Solve the DP (18) for horizon ``N`` and return the subgraph of γ.
 
@@ -252,6 +303,10 @@ def solve_dp(
         Pre-sorted edges (reuse across several γ).
     progress : bool
         Show a tqdm progress bar over the stages.
+    speed, speed_weight, time_weight, distance_weight : float or None, float, float, float
+        A speed motion: the weights gain ``time_weight * h_e``,
+        ``speed_weight * (Pr_e - speed * h_e)^2`` and ``distance_weight * |Pr_e - speed h_e|``;
+        ``speed`` is also the motion's commanded speed (for ``GraphController.set_speed``).
 
     Returns
     -------
@@ -275,7 +330,7 @@ def solve_dp(
     gamma = float(gamma)
     if not np.isfinite(gamma):
         raise ValueError(f"gamma must be finite, got {gamma}")
-    w_all = edges.weights(gamma, cost)
+    w_all = edges.weights(gamma, cost, speed, speed_weight, time_weight, distance_weight)
     se = sorted_edges if sorted_edges is not None else SortedEdges(edges, n_nodes)
     if se.n_nodes != n_nodes or len(se.order) != len(edges):
         raise ValueError("sorted_edges does not match edges / n_nodes")
@@ -310,7 +365,7 @@ def solve_dp(
         J, Jn = Jn, J
     if not len(w):
         last = np.full(n_nodes, -1, np.int32)
-    return Subgraph(gamma, N, cost, last, J.copy(), policy, edges)
+    return Subgraph(gamma, N, cost, last, J.copy(), policy, edges, speed, speed_weight, time_weight)
 
 
 def _segment_argmin(vals, seg_min, seg_len, starts, pos, big):

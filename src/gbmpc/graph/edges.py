@@ -166,13 +166,34 @@ class EdgeSet:
             raise ValueError(f"cost must be 'midpoint' or 'exact', got {which!r}")
         return getattr(self, f"cost_{which}")
 
-    def weights(self, gamma: float, cost: str = "midpoint") -> np.ndarray:
-        """Edge weights ``w_e = c_e - gamma * Pr_e`` of eq. 14 (float64, shape (k,))."""
+    def weights(
+        self,
+        gamma: float,
+        cost: str = "midpoint",
+        speed: float | None = None,
+        speed_weight: float = 0.0,
+        time_weight: float = 0.0,
+        distance_weight: float = 0.0,
+    ) -> np.ndarray:
+        """Edge weights (float64, shape (k,)).
+
+        ``w_e = c_e - gamma * Pr_e`` (eq. 14).  A speed motion adds a price of time
+        ``time_weight * h_e`` and, with a commanded ``speed`` v* [m/s],
+        ``speed_weight * (Pr_e - v* h_e)^2`` (the squared distance by which the edge runs
+        ahead of or behind a reference moving at v*) and ``distance_weight * |Pr_e - v* h_e|``
+        (the same distance, L1); all are zero on impact edges (h = Pr = 0).
+        """
         c = self.cost(cost)
         if np.any(np.isnan(c)):
             n = int(np.isnan(c).sum())
             raise ValueError(f"cost {cost!r} is not computed on {n} edge(s) (NaN)")
-        return c - float(gamma) * self.progress
+        w = c - float(gamma) * self.progress
+        if time_weight:
+            w = w + float(time_weight) * self.h
+        if speed is not None and (speed_weight or distance_weight):
+            d = self.progress - float(speed) * self.h
+            w = w + float(speed_weight) * d * d + float(distance_weight) * np.abs(d)
+        return w
 
     def subset(self, mask_or_index) -> EdgeSet:
         """A new edge set holding the selected edges (boolean mask or index array)."""

@@ -161,13 +161,23 @@ def load_gait_waypoints(path) -> GaitWaypoints:
 @dataclass(frozen=True)
 class MotionSpec:
     """One motion: ``name``, ``gamma`` and either ``gait`` (path to a gait JSON) or
-    ``stand_still`` (the posture q, 5 numbers; q̇ = 0) with ``mode``."""
+    ``stand_still`` (the posture q, 5 numbers; q̇ = 0) with ``mode``.
+
+    A speed motion also gives ``speed`` (its commanded speed v* [m/s], negative backward,
+    0 for stand-still), optionally ``time_weight`` (β, a price of time) and
+    ``speed_weight`` (κ [1/m²]) and ``distance_weight`` (λ [1/m]): its edge weights are
+    ``c_e - γ Pr_e + β h_e + κ (Pr_e - v* h_e)^2 + λ |Pr_e - v* h_e|``
+    (see :meth:`EdgeSet.weights`)."""
 
     name: str
     gamma: float
     gait: str | None = None
     stand_still: tuple[float, ...] | None = None
     mode: str = "L"
+    speed: float | None = None
+    speed_weight: float | None = None
+    time_weight: float | None = None
+    distance_weight: float | None = None
 
 
 @dataclass(frozen=True)
@@ -331,15 +341,24 @@ def _motion(m, where: str) -> MotionSpec:
         m = {k: v for k, v in m.__dict__.items() if v is not None}
     if not isinstance(m, dict):
         raise ValueError(f"{where} must be a table")
-    unknown = sorted(set(m) - {"name", "gamma", "gait", "stand_still", "mode"})
+    unknown = sorted(
+        set(m)
+        - {"name", "gamma", "gait", "stand_still", "mode", "speed"}
+        - {"speed_weight", "time_weight", "distance_weight"}
+    )
     if unknown:
         raise ValueError(f"{where}: unknown field(s) {unknown}")
     name = m.get("name")
     if not isinstance(name, str) or not name or not name.isidentifier():
         raise ValueError(f"{where}.name must be a non-empty identifier string, got {name!r}")
     g = m.get("gamma")
-    if isinstance(g, bool) or not isinstance(g, int | float) or not math.isfinite(g) or g < 0:
-        raise ValueError(f"{where}.gamma must be a finite number >= 0, got {g!r}")
+    # a speed motion's γ rewards progress against its reference: negative walking backward
+    g_min = -math.inf if m.get("speed") is not None else 0.0
+    if isinstance(g, bool) or not isinstance(g, int | float) or not math.isfinite(g) or g < g_min:
+        raise ValueError(
+            f"{where}.gamma must be a finite number"
+            f"{' >= 0 (negative only for a speed motion)' if g_min == 0 else ''}, got {g!r}"
+        )
     gait, ss = m.get("gait"), m.get("stand_still")
     if (gait is None) == (ss is None):
         raise ValueError(f"{where}: give exactly one of 'gait' (path) or 'stand_still' (posture)")
@@ -352,7 +371,35 @@ def _motion(m, where: str) -> MotionSpec:
     mode = m.get("mode", "L")
     if mode not in ("L", "R"):
         raise ValueError(f"{where}.mode must be 'L' or 'R', got {mode!r}")
-    return MotionSpec(name, float(g), gait, ss, mode)
+    sp, sw, tw = m.get("speed"), m.get("speed_weight"), m.get("time_weight")
+    dw = m.get("distance_weight")
+    if dw is not None:
+        if sp is None:
+            raise ValueError(f"{where}.distance_weight needs a speed")
+        if isinstance(dw, bool) or not isinstance(dw, int | float) or not math.isfinite(dw):
+            raise ValueError(f"{where}.distance_weight must be a finite number >= 0, got {dw!r}")
+        if dw < 0:
+            raise ValueError(f"{where}.distance_weight must be >= 0, got {dw!r}")
+        dw = float(dw)
+    if sp is not None:
+        if isinstance(sp, bool) or not isinstance(sp, int | float) or not math.isfinite(sp):
+            raise ValueError(f"{where}.speed must be a finite number [m/s], got {sp!r}")
+        sp = float(sp)
+    if tw is not None:
+        if sp is None:
+            raise ValueError(f"{where}.time_weight needs a speed")
+        if isinstance(tw, bool) or not isinstance(tw, int | float) or not math.isfinite(tw):
+            raise ValueError(f"{where}.time_weight must be a finite number, got {tw!r}")
+        tw = float(tw)
+    if sw is not None:
+        if sp is None:
+            raise ValueError(f"{where}.speed_weight needs a speed")
+        if isinstance(sw, bool) or not isinstance(sw, int | float) or not math.isfinite(sw):
+            raise ValueError(f"{where}.speed_weight must be a finite number >= 0, got {sw!r}")
+        if sw < 0:
+            raise ValueError(f"{where}.speed_weight must be >= 0, got {sw!r}")
+        sw = float(sw)
+    return MotionSpec(name, float(g), gait, ss, mode, sp, sw, tw, dw)
 
 
 def _waypoint(w, where: str) -> dict:
@@ -511,15 +558,19 @@ class Graph:
         for i, (name, sg) in enumerate(self.subgraphs.items()):
             for k, v in sg.arrays().items():
                 arrays[f"subgraph.{i}.{k}"] = v
-            subs.append(
-                {
-                    "name": name,
-                    "gamma": sg.gamma.hex(),
-                    "N": sg.N,
-                    "cost": sg.cost,
-                    "policy": sg.policy is not None,
-                }
-            )
+            rec = {
+                "name": name,
+                "gamma": sg.gamma.hex(),
+                "N": sg.N,
+                "cost": sg.cost,
+                "policy": sg.policy is not None,
+            }
+            if sg.speed is not None:  # a speed motion (absent for γ motions: old files load)
+                rec["speed"] = sg.speed.hex()
+                rec["speed_weight"] = sg.speed_weight.hex()
+                rec["time_weight"] = sg.time_weight.hex()
+                rec["distance_weight"] = sg.distance_weight.hex()
+            subs.append(rec)
         meta = {
             "schema": SCHEMA,
             "gbmpc_version": _version(),
@@ -585,6 +636,10 @@ class Graph:
                     data[pre + "cost_to_go"],
                     data[pre + "policy"] if s["policy"] else None,
                     edges,
+                    float.fromhex(s["speed"]) if "speed" in s else None,
+                    float.fromhex(s.get("speed_weight", "0x0p+0")),
+                    float.fromhex(s.get("time_weight", "0x0p+0")),
+                    float.fromhex(s.get("distance_weight", "0x0p+0")),
                 )
             spec = None if meta["spec"] is None else GraphSpec.from_dict(meta["spec"])
             return cls(
