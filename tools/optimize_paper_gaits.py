@@ -265,7 +265,9 @@ def main(argv=None) -> int:
     ap.add_argument("--out-dir", default=str(ROOT / "gaits"))
     ap.add_argument("--no-continuation", action="store_true")
     ap.add_argument("--gamma", type=float, help="optimise a single gait at this gamma")
-    ap.add_argument("--speed", type=float, help="a single gait at this speed (bisection)")
+    ap.add_argument(
+        "--speed", type=float, help="a single gait designed for this speed (gbmpc.gait.speed)"
+    )
     ap.add_argument("--config", help="TOML design for --gamma/--speed")
     ap.add_argument("--out", help="output JSON for --gamma/--speed")
     ap.add_argument(
@@ -298,7 +300,8 @@ def main(argv=None) -> int:
         if a.profile != "both":
             d = replace(d, profile=a.profile, cost=None)
         if a.speed is not None:
-            g = gait_for_speed(biped, a.speed, d)
+            # the speed family's design (gbmpc.gait.speed_base) unless a config is given
+            g = gait_for_speed(biped, a.speed, d if a.config else None)
         else:
             g = run_one(biped, replace(d, gamma=a.gamma), f"gamma={a.gamma:g}")
         print(summarise("gait", g))

@@ -58,7 +58,12 @@ class SpeedRamp:
     ----------
     speeds : tuple of float
         Commanded speeds in turn [m/s] (0 = stop: the stand-still motion); the last is
-        normally 0.
+        normally 0.  The default steps by 0.1 m/s, the family's spacing: a switch to a
+        neighbouring speed takes one half cycle in the graph (3 edges, ``Graph.check``), so
+        each phase's first step is the switch and the others walk at the new speed.  The
+        reversal 0.1 → -0.2 m/s is the quickest in the graph (4 edges; 0.1 → -0.1 takes 7)
+        and is held for two phases: a speed repeated is one phase of twice the steps (the
+        controller sees no switch).
     steps_per_phase : int
         Touchdowns per commanded speed.
     stand_time, settle_time : float
@@ -69,7 +74,11 @@ class SpeedRamp:
         Control rate [Hz].
     """
 
-    speeds: tuple[float, ...] = (0.2, 0.4, 0.6, 0.8, 1.0, 0.7, 0.4, -0.1, -0.3, 0.0)
+    speeds: tuple[float, ...] = (
+        *(0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0),
+        *(0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1),
+        *(-0.2, -0.2, -0.3, 0.0),
+    )
     steps_per_phase: int = 4
     stand_time: float = 1.0
     settle_time: float = 3.0

@@ -365,7 +365,19 @@ def solve_dp(
         J, Jn = Jn, J
     if not len(w):
         last = np.full(n_nodes, -1, np.int32)
-    return Subgraph(gamma, N, cost, last, J.copy(), policy, edges, speed, speed_weight, time_weight)
+    return Subgraph(
+        gamma,
+        N,
+        cost,
+        last,
+        J.copy(),
+        policy,
+        edges,
+        speed,
+        speed_weight,
+        time_weight,
+        distance_weight,
+    )
 
 
 def _segment_argmin(vals, seg_min, seg_len, starts, pos, big):
