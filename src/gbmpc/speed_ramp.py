@@ -197,7 +197,11 @@ def run_speed_ramp(graph, ramp: SpeedRamp | None = None, *, biped=None) -> Speed
         law=ramp.law,
         rate=ramp.rate,
     )
-    res = run_paper_scenario(graph, sc, biped=biped)
+    # the family's half cycles last at most 0.6 s: the default budget of the paper's run
+    # (1.1 s per step) would simulate a minute of standing after the last step
+    n_steps = ramp.steps_per_phase * max(1, len(names) - 1)
+    t_final = ramp.stand_time + 0.65 * (n_steps + 4) + ramp.settle_time
+    res = run_paper_scenario(graph, sc, biped=biped, t_final=t_final)
     return SpeedRampResult(res, ramp, names, {k: sp[k] for k in dict.fromkeys(names)})
 
 
