@@ -160,3 +160,32 @@ def test_speed_ramp_tracks_every_command(speed_graph):
         ach = (tr.hip[i1, 0] - tr.hip[i0, 0]) / (tr.t[i1] - tr.t[i0])
         assert abs(ach - v) <= max(SPEED_TOL_REL * abs(v), SPEED_TOL_ABS), (p["motion"], ach)
     assert r.ok
+
+
+@pytest.mark.slow
+def test_demo_speed_ramp_cli(tmp_path):
+    import json
+
+    from gbmpc.cli import main
+
+    code = main(
+        [
+            "demo",
+            "--scenario",
+            "speed-ramp",
+            "--out",
+            str(tmp_path / "out"),
+            "--no-gif",
+            "--graph",
+            str(tmp_path / "speeds.npz"),
+            "--config",
+            str(ROOT / "configs" / "speeds.toml"),
+            "--strict",
+        ]
+    )
+    assert code == 0
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    walking = [p for p in s["phases"] if p["commanded_speed_mps"]]
+    assert walking and all(p["speed_ok"] for p in walking)
+    assert (tmp_path / "out" / "speed_ramp.png").stat().st_size > 0
+    assert (tmp_path / "speeds.npz").exists()

@@ -94,6 +94,8 @@ def _cmd_demo(args) -> int:
             args.config or "configs/speeds.toml",
             args.out,
             gif=not args.no_gif,
+            law=args.law,
+            rate=args.rate if args.rate > 0 else None,
         )
         return code if args.strict else 0
     args.graph = args.graph or "graphs/paper.npz"

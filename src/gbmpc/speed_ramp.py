@@ -205,7 +205,9 @@ def run_speed_ramp(graph, ramp: SpeedRamp | None = None, *, biped=None) -> Speed
     return SpeedRampResult(res, ramp, names, {k: sp[k] for k in dict.fromkeys(names)})
 
 
-def run_cli(graph_path, config_path, out, gif: bool = False) -> int:
+def run_cli(
+    graph_path, config_path, out, gif: bool = False, law: str = "reanchor", rate=1000.0
+) -> int:
     """``gbmpc demo --scenario speed-ramp``: build/load the graph, run, write figures and
     ``summary.json`` to ``out``; returns 0, or 3 if a phase misses its speed or it fell."""
     import json
@@ -231,8 +233,9 @@ def run_cli(graph_path, config_path, out, gif: bool = False) -> int:
         graph.save(graph_path)
     rep = graph.check()
     print(f"      graph check: {'OK' if rep.ok else 'FAILED'}; {len(graph.subgraphs)} motions")
-    ramp = SpeedRamp()
-    print(f"[2/3] speed ramp ({ramp.law} law, {ramp.rate:g} Hz): {list(ramp.speeds)} m/s")
+    ramp = SpeedRamp(law=law, rate=rate)
+    hz = "continuous" if ramp.rate is None else f"{ramp.rate:g} Hz"
+    print(f"[2/3] speed ramp ({ramp.law} law, {hz}): {list(ramp.speeds)} m/s")
     res = run_speed_ramp(graph, ramp)
     summary = res.summary()
     print("[3/3] figures and summary")
