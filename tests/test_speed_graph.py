@@ -86,7 +86,7 @@ def test_speed_graph_check_every_switch(speed_graph):
     rep = speed_graph.check()
     assert rep.ok, rep.failures
     names = list(speed_graph.subgraphs)
-    assert len(names) == 14
+    assert len(names) == 21  # stand-still and -0.9 ... 1.1 m/s
     for a in names:
         for b in names:
             if a != b:
@@ -127,7 +127,7 @@ def test_set_speed_picks_the_nearest_motion(speed_graph):
     assert ctl.set_speed(0.52) == "fwd_0_50"
     assert ctl.set_speed(-0.26) == "back_0_30"
     assert ctl.set_speed(0.0) == "stand"
-    assert ctl.set_speed(5.0) == "fwd_1_00"
+    assert ctl.set_speed(5.0) == "fwd_1_10"
     with pytest.raises(ValueError, match="set_speed: v must be a finite speed"):
         ctl.set_speed(float("nan"))
 
