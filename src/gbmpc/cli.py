@@ -12,7 +12,7 @@ Sub-commands
     ``summary.json`` to ``--out``.  Shipped files resolve against the package data or the
     project root, never the current directory.
 ``gbmpc gait --gamma 6000 --profile physical --out gaits/slow.json``
-    Optimise a gait (III-D) and save it as JSON (``--speed 0.6``: find the γ of that speed).
+    Optimise a gait (III-D) and save it as JSON (``--speed 0.6``: the gait designed for that speed).
 ``gbmpc build --config configs/paper.toml --out graphs/paper.npz``
     Build the offline graph (III-E): edges, DP per motion, checks; print a summary.  The
     graph is checked before it is written: one that fails is not written (``--force``: it
@@ -184,6 +184,26 @@ def _cmd_demo(args) -> int:
             f"must be > 0 with --plant mujoco (MuJoCo is a sampled plant), got {args.rate:g}",
             "--rate",
         )
+    if args.scenario == "speed-ramp":
+        from gbmpc.speed_ramp import run_cli
+
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise InputError("exists and is not a directory", "--out", out)
+        out.mkdir(parents=True, exist_ok=True)
+        config = Path(args.config) if args.config else shipped_file("configs/speeds.toml")
+        graph_path = Path(args.graph) if args.graph else out / "speeds_graph.npz"
+        graph = _paper_graph(graph_path, config, explicit=bool(args.graph))
+        code = run_cli(
+            graph_path,
+            config,
+            out,
+            gif=not args.no_gif,
+            law=args.law,
+            rate=args.rate if args.rate > 0 else None,
+            graph=graph,
+        )
+        return code if args.strict else 0
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError("is not a directory (allowed: an output folder)", "--out", out)
@@ -280,52 +300,39 @@ def _cmd_demo(args) -> int:
 
 
 def _cmd_gait(args) -> int:
-    from dataclasses import replace
-
-    from tqdm import tqdm
-
     from gbmpc import Biped
     from gbmpc.config import load_gait_config
-    from gbmpc.gait import GaitDesign, InfeasibleGaitError, gait_for_speed, optimize_gait
+    from gbmpc.gait import InfeasibleGaitError, run_design
     from gbmpc.model import BipedParams
 
-    if args.config:
-        design, params = load_gait_config(args.config)
-    else:
-        design, params = GaitDesign(), BipedParams()
-    out = check_target(Path(args.out), "gait file")
+    params = load_gait_config(args.config)[1] if args.config else BipedParams()
+    check_target(Path(args.out), "gait file")
     if args.gamma is not None:
         check_real(args.gamma, "--gamma", 0.0, 1e6)
     if args.seed is not None:
         check_int(args.seed, "--seed", 0, 2**32 - 1)
-    over = {
-        k: getattr(args, k)
-        for k in ("gamma", "profile", "cost", "seed")
-        if getattr(args, k) is not None
-    }
-    try:
-        design = replace(design, **over)
-    except ValueError as exc:
-        raise as_input_error(exc, "command line") from exc
-    biped = Biped(params)
-    t0 = time.perf_counter()
     if args.speed is not None:
-        gait = gait_for_speed(biped, args.speed, design)
-    else:
-        budget = design.starts * (design.restarts + 1) * (design.maxfev + 1) + 4000
-        with tqdm(total=budget, desc=f"gait γ={design.gamma:g}", unit="eval") as bar:
-            try:
-                gait = optimize_gait(biped, design, progress=bar.update)
-            except InfeasibleGaitError as exc:
-                raise InputError(
-                    f"{one_line(exc)} (the constraints, e.g. torque_limit or cop_margin, may be "
-                    "tighter than any gait allows)",
-                    None,
-                    args.config or "command line",
-                ) from exc
-    gait = replace(gait, robot=params.to_dict())
-    out.parent.mkdir(parents=True, exist_ok=True)
-    gait.to_json(out)
+        check_real(args.speed, "--speed", -3.0, 3.0)
+    t0 = time.perf_counter()
+    try:
+        gait = run_design(
+            gamma=args.gamma,
+            profile=args.profile,
+            out=args.out,
+            speed=args.speed,
+            config=args.config,
+            cost=args.cost,
+            seed=args.seed,
+            biped=Biped(params),
+        )
+    except InfeasibleGaitError as exc:
+        raise InputError(
+            f"{one_line(exc)} (the constraints, e.g. torque_limit or cop_margin, may be "
+            "tighter than any gait allows)",
+            None,
+            args.config or "command line",
+        ) from exc
+    out = Path(args.out)
     m = gait.metrics
     print(
         f"wrote {out} in {time.perf_counter() - t0:.1f} s: γ = {gait.gamma:g}, "
@@ -333,6 +340,11 @@ def _cmd_gait(args) -> int:
         f"m/s, step = {m.get('step_length', float('nan')):.3f} m, J_exact = "
         f"{m.get('J_cycle_exact', float('nan')):.1f}, J_midpoint = "
         f"{m.get('J_cycle_midpoint', float('nan')):.1f}"
+        + (
+            f", effort/distance = {m['effort_per_distance_exact']:.2f}"
+            if args.speed is not None
+            else ""
+        )
     )
     return 0
 
@@ -430,16 +442,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out", help="output folder (created)")
     p.add_argument("--no-gif", action="store_true", help="skip the GIF animation")
     p.add_argument(
+        "--scenario",
+        default="paper",
+        choices=("paper", "speed-ramp"),
+        help="paper: stand → slow → fast → slow → stand; speed-ramp: the speed family's "
+        "graph, stand → up to 1 m/s → down → backward → stop",
+    )
+    p.add_argument(
         "--graph",
         default=None,
         help="graph file (built if missing, refused if built from other files); default: "
-        "OUT/paper_graph.npz, rebuilt when the config or a gait file changed",
+        "OUT/paper_graph.npz, rebuilt when the config or a gait file changed (speed-ramp: "
+        "graphs/speeds.npz)",
     )
     p.add_argument("--strict", action="store_true", help="exit with status 3 if the robot falls")
     p.add_argument(
         "--config",
         default=None,
-        help="graph spec to build from (default: the shipped configs/paper.toml)",
+        help="graph spec to build from (default: the shipped configs/paper.toml; speed-ramp: "
+        "configs/speeds.toml)",
     )
     p.add_argument(
         "--law",
@@ -460,7 +481,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("gait", help="optimise a gait cycle (III-D) and save it as JSON")
     p.add_argument("--config", help="TOML gait design (configs/gait_*.toml)")
     p.add_argument("--gamma", type=float, help="walking-distance weight γ ≥ 0")
-    p.add_argument("--speed", type=float, help="target speed [m/s]: find γ by bisection")
+    p.add_argument(
+        "--speed",
+        type=float,
+        help="target speed [m/s] (negative: backward): the speed family's gait (speed as a "
+        "constraint, effort per distance minimised)",
+    )
     p.add_argument("--profile", choices=("physical", "paper"))
     p.add_argument("--cost", choices=("exact", "midpoint"))
     p.add_argument("--seed", type=int)

@@ -58,14 +58,22 @@ def robot_params(table, where="[robot]"):
 def load_gait_config(path):
     """Read a gait TOML: ``(GaitDesign, BipedParams)``.
 
-    Schema: top-level tables ``[gait]`` (required, ``gamma`` required) and ``[robot]``
-    (optional); every other top-level key is refused.
+    Schema: top-level tables ``[gait]`` (required, ``gamma`` required), ``[robot]``
+    (optional) and ``[start]`` (optional: ``warm_start``, ``include_guess``, ``found_by``,
+    read by :func:`gbmpc.gait.design.read_config`); every other top-level key is refused.
     """
     from gbmpc.gait import GaitDesign
+    from gbmpc.gait.design import read_config
 
     where = Path(path)
     d = read_toml(where, "gait config")
-    check_keys(d, where, ("gait", "robot"), ("gait",))
+    check_keys(d, where, ("gait", "robot", "start"), ("gait",))
+    if "start" in d:
+        check_keys(d["start"], where, ("warm_start", "include_guess", "found_by"), table="start")
+        try:
+            read_config(where)  # warm-start paths exist, types
+        except (TypeError, ValueError) as exc:
+            raise as_input_error(exc, where, "start") from exc
     g = d["gait"]
     known = tuple(f.name for f in fields(GaitDesign))
     check_keys(g, where, known, ("gamma",), table="gait")

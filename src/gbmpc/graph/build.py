@@ -292,7 +292,19 @@ def build_graph(
     check_impact_structure(E, kinds, n)
     se = SortedEdges(E, n)
     subs = {
-        m.name: solve_dp(E, n, m.gamma, spec.N, spec.cost, sorted_edges=se, progress=progress)
+        m.name: solve_dp(
+            E,
+            n,
+            m.gamma,
+            spec.N,
+            spec.cost,
+            sorted_edges=se,
+            progress=progress,
+            speed=m.speed,
+            speed_weight=m.speed_weight or 0.0,
+            time_weight=m.time_weight or 0.0,
+            distance_weight=m.distance_weight or 0.0,
+        )
         for m in spec.motions
     }
     return Graph(
@@ -316,7 +328,9 @@ def check_gait_agrees(spec: GraphSpec, motion, gait, params) -> None:
     was designed for (when the file records one); likewise the profile and the robot.
     """
     path = spec.gait_path(motion)
-    if gait.gamma is not None and gait.gamma != motion.gamma:
+    # a speed motion's γ is a weight of its fitted speed-selecting cost (gbmpc.graph.speeds),
+    # not the γ a gait was designed for (speed gaits are designed for a speed, γ = 0)
+    if motion.speed is None and gait.gamma is not None and gait.gamma != motion.gamma:
         raise ValueError(
             f"{path}: gamma: the gait file has gamma = {gait.gamma:g} but the graph config's "
             f"motion {motion.name!r} has gamma = {motion.gamma:g} (they must agree)"
