@@ -181,15 +181,16 @@ def _toml(v) -> str:
 def test_cli_gait_config_never_tracebacks(tmp_path, capsys, monkeypatch, key, value):
     # the input handling is under test, not the optimiser: a valid design returns the shipped
     # gait at once
-    import gbmpc.gait
+    import gbmpc.gait.optimize
 
     shipped = Gait.from_json(ROOT / "gaits" / "slow.json")
 
-    def fake_optimize(biped, design, progress=None):
+    def fake_optimize(biped, design, progress=None, **kw):
         shipped.gamma = design.gamma
         return shipped
 
-    monkeypatch.setattr(gbmpc.gait, "optimize_gait", fake_optimize)
+    # gbmpc gait runs gbmpc.gait.motions.run_design, which looks the optimiser up there
+    monkeypatch.setattr(gbmpc.gait.optimize, "optimize_gait", fake_optimize)
     cfg = tmp_path / "g.toml"
     # maxfev = 1, starts = 1 and no refinement keep a valid config to a fraction of a second
     base = {"gamma": 6000.0, "maxfev": 1, "starts": 1, "restarts": 0, "refine": False}
