@@ -47,7 +47,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("controller", ("gbmpc.controller", "gbmpc.policy", "gbmpc.replan")),
     ("plants", ("gbmpc.simulate", "gbmpc.plants", "gbmpc.validate")),
     ("baselines", ("gbmpc.baselines",)),
-    ("analysis", ("gbmpc.analysis", "gbmpc.scenario")),
+    ("analysis", ("gbmpc.analysis", "gbmpc.scenario", "gbmpc.speed_ramp")),
     ("viz", ("gbmpc.viz",)),
     ("cli", ("gbmpc.cli", "gbmpc.__main__")),
 )

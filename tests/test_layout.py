@@ -44,7 +44,6 @@ OLD_PUBLIC = {
         "mode_invariance",
         "swing_height_derivatives",
         "realtime_input",
-        "InterWaypointController",
         "check_weight",
         "MEASURED",
     ],

@@ -17,7 +17,6 @@ from scipy.optimize import brentq
 import oracle
 from gbmpc.model import MIRROR_U, Biped, mirror
 from gbmpc.transition import (
-    InterWaypointController,
     cubic,
     exact_cost,
     hermite_coefficients,
@@ -508,14 +507,20 @@ def test_mode_invariance_many_edges_against_brute_force():
 # ---------------------------------------------------------------------------- real time
 @pytest.mark.parametrize("mode", ["L", "R"])
 def test_realtime_input_gives_the_cubic_acceleration(mode):
+    """realtime_input and the real-time core (fit_cubic + StanceDynamics) both make q̈ = v*."""
+    from gbmpc.realtime.cubic import eval_cubic, fit_cubic
+    from gbmpc.realtime.dynamics import StanceDynamics
+
     rng = np.random.default_rng(14)
     b = biped()
     x0, x1, h = random_edges(rng, 5)
-    ctrl = InterWaypointController(b)
+    dyn = StanceDynamics(b)
+    A = np.empty((4, 5))
+    qs, qds, vs = np.zeros(5), np.zeros(5), np.zeros(5)
     for i in range(5):
         xs, xt = (x0[i], x1[i]) if mode == "L" else (mirror(x0[i]), mirror(x1[i]))
         xm = xs + rng.normal(0, 0.05, 10)  # measured start differs from the waypoint
-        ctrl.start_edge(xm, xt, h[i], mode)
+        fit_cubic(xm, xt, h[i], A)
         for tau in rng.uniform(0, h[i], 4):
             q = xm[:5] + rng.normal(0, 0.05, 5)  # measured current state
             qd = xm[5:] + rng.normal(0, 0.2, 5)
@@ -523,16 +528,9 @@ def test_realtime_input_gives_the_cubic_acceleration(mode):
             _, _, v = cubic(xm, xt, h[i], tau)
             np.testing.assert_allclose(b.forward_dynamics(q, qd, u, mode), v, atol=1e-10)
             assert u[b.input_indices("R" if mode == "L" else "L")[-1]] == 0.0
-            uc = ctrl.input(tau, q, qd)
-            np.testing.assert_allclose(uc, u, rtol=1e-12, atol=1e-10)
-            out = np.empty(6)
-            assert ctrl.input(tau, q, qd, out=out) is out
-
-
-def test_controller_requires_start_edge():
-    ctrl = InterWaypointController(biped())
-    with pytest.raises(RuntimeError, match="start_edge must be called before input"):
-        ctrl.input(0.0, np.zeros(5), np.zeros(5))
+            eval_cubic(A, tau, qs, qds, vs)
+            uc = dyn.inverse_dynamics(mode, q, qd, vs)
+            np.testing.assert_allclose(uc, u, rtol=1e-12, atol=1e-9)
 
 
 # ---------------------------------------------------------------------------- bad input
@@ -567,7 +565,7 @@ def test_bad_inputs_raise_value_errors_naming_the_argument():
             r"^q must have shape \(5,\)",
         ),
         (lambda: realtime_input(b, x, x, 0.3, 0.1, x[:5], x[5:], "LR"), "mode"),
-        (lambda: InterWaypointController(b).start_edge(x, x, 0.0, "L"), r"^h must be > 0"),
+        (lambda: realtime_input(b, x, x, 0.0, 0.1, x[:5], x[5:], "L"), r"^h must be > 0"),
     ]
     for fn, name in cases:
         with pytest.raises(ValueError, match=name):

@@ -175,6 +175,64 @@ def _graph_header(graph) -> str:
     return f"({motions}; N = {', '.join(map(str, Ns))})"
 
 
+def _speed_ramp_demo(args) -> int:
+    """``gbmpc demo --scenario speed-ramp``: the speed-family graph (a cache under ``--out``,
+    rebuilt when stale), the ramp, figures and ``summary.json``; 0, or 3 if a phase misses its
+    speed or the robot fell."""
+    from gbmpc import viz
+    from gbmpc.speed_ramp import SpeedRamp, run_speed_ramp
+
+    t0 = time.perf_counter()
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError("exists and is not a directory", "--out", out)
+    out.mkdir(parents=True, exist_ok=True)
+    config = Path(args.config) if args.config else shipped_file("configs/speeds.toml")
+    graph_path = Path(args.graph) if args.graph else out / "speeds_graph.npz"
+    print(f"[1/3] the speed-family graph ({config})")
+    graph = _paper_graph(graph_path, config, explicit=bool(args.graph))
+    rep = graph.check()
+    print(f"      graph check: {'OK' if rep.ok else 'FAILED'}; {len(graph.subgraphs)} motions")
+    ramp = SpeedRamp(law=args.law, rate=args.rate if args.rate > 0 else None)
+    hz = "continuous" if ramp.rate is None else f"{ramp.rate:g} Hz"
+    print(f"[2/3] speed ramp ({ramp.law} law, {hz}): {list(ramp.speeds)} m/s")
+    res = run_speed_ramp(graph, ramp)
+    summary = res.summary()
+    print("[3/3] figures and summary")
+    t, com, ach = res.speed_trace()
+    traj = res.scenario.trajectory
+    files = {
+        "speed_ramp": viz.plot_speed_tracking(t, com, ach, out / "speed_ramp.png").name,
+        "joints": Path(viz.plot_trajectory(traj, out / "joints.png")).name,
+    }
+    family = config.parent.parent / "gaits" / "speeds" / "index.json"
+    if family.exists():
+        rows = json.loads(family.read_text())["rows"]
+        files["speed_family"] = viz.plot_speed_family(rows, out / "speed_family.png").name
+    if not args.no_gif:
+        gif = viz.animate_trajectory(
+            traj, out / "walk_speed_ramp.gif", traj.biped, fps=20, motions=res.scenario.motion
+        )
+        files["gif"] = Path(gif).name
+    summary["files"] = files
+    summary["graph_check_ok"] = bool(rep.ok)
+    summary["wall_time_s"] = time.perf_counter() - t0
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    run = summary["run"]
+    print(
+        f"      {'FELL (' + str(run['failure']) + ')' if run['fell'] else 'walked'}: "
+        f"{run['steps']} steps, {run['distance_m']:.2f} m in {run['duration_s']:.1f} s"
+    )
+    for ph in summary["phases"]:
+        v, a = ph["commanded_speed_mps"], ph.get("achieved_speed_mps")
+        print(
+            f"      {ph['motion']:10s} steps {ph['steps']:2d}  commanded {v:+.2f} m/s  achieved "
+            + (f"{a:+.3f} m/s {'ok' if ph.get('speed_ok') else 'MISSED'}" if a is not None else "-")
+        )
+    print(f"wrote {out}/summary.json in {summary['wall_time_s']:.1f} s")
+    return 0 if res.ok else 3
+
+
 def _cmd_demo(args) -> int:
     from gbmpc import Biped, BipedParams
     from gbmpc.scenario import PaperScenario, run_paper_scenario
@@ -185,24 +243,7 @@ def _cmd_demo(args) -> int:
             "--rate",
         )
     if args.scenario == "speed-ramp":
-        from gbmpc.speed_ramp import run_cli
-
-        out = Path(args.out)
-        if out.exists() and not out.is_dir():
-            raise InputError("exists and is not a directory", "--out", out)
-        out.mkdir(parents=True, exist_ok=True)
-        config = Path(args.config) if args.config else shipped_file("configs/speeds.toml")
-        graph_path = Path(args.graph) if args.graph else out / "speeds_graph.npz"
-        graph = _paper_graph(graph_path, config, explicit=bool(args.graph))
-        code = run_cli(
-            graph_path,
-            config,
-            out,
-            gif=not args.no_gif,
-            law=args.law,
-            rate=args.rate if args.rate > 0 else None,
-            graph=graph,
-        )
+        code = _speed_ramp_demo(args)
         return code if args.strict else 0
     out = Path(args.out)
     if out.exists() and not out.is_dir():

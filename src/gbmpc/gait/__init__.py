@@ -58,13 +58,18 @@ from gbmpc.gait.optimize import (
     consistency_check,
     cycle_cost,
     evaluate_gait,
-    gait_for_speed,
     gait_from_z,
     optimize_gait,
 )
 from gbmpc.gait.problem import CycleProblem, decode, leg_ik
 from gbmpc.gait.result import NZ, SCHEMA, WAYPOINTS, Gait, Waypoint
-from gbmpc.gait.speed import continuation_path, design_for_speed, speed_base, speed_family
+from gbmpc.gait.speed import (
+    continuation_path,
+    design_for_speed,
+    gait_for_speed,
+    speed_base,
+    speed_family,
+)
 
 __all__ = [
     "GaitDesign",

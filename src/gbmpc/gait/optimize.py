@@ -21,7 +21,6 @@ __all__ = [
     "cycle_cost",
     "ConsistencyReport",
     "consistency_check",
-    "gait_for_speed",
 ]
 
 
@@ -573,20 +572,3 @@ def consistency_check(
                 g_best.metrics["consistency_repair"] = dict(from_gamma=gaits[j].gamma, how=how)
                 gaits[i] = g_best
     return ConsistencyReport(ok=False, table=tab, violations=viol, repairs=repairs, gaits=gaits)
-
-
-def gait_for_speed(biped, speed: float, design: GaitDesign | None = None, progress=None) -> Gait:
-    """The gait designed for ``speed`` [m/s] (negative: backward).
-
-    Speed is a constraint of the design and effort per distance is minimised
-    (:func:`gbmpc.gait.speed.design_for_speed`: the family's continuation chain).  This
-    replaces the former bisection on γ, which assumed the optimal speed to be continuous and
-    monotone in γ: it is not (plateaus near 0.72 m/s for γ 8000-20000, then a jump to
-    1.67 m/s), so a bisection could return a gait far from the asked speed.
-    """
-    from gbmpc.gait.speed import design_for_speed, speed_base
-
-    v = float(speed) if isinstance(speed, (int, float)) else float("nan")
-    if not np.isfinite(v) or abs(v) < 0.02:
-        raise ValueError(f"speed must be a finite number with |speed| >= 0.02 m/s, got {speed!r}")
-    return design_for_speed(biped, v, design or speed_base(), progress=progress)

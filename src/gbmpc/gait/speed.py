@@ -30,6 +30,7 @@ from gbmpc.gait.optimize import optimize_gait
 from gbmpc.gait.result import Gait
 
 __all__ = [
+    "gait_for_speed",
     "ANCHOR_FORWARD",
     "ANCHOR_BACKWARD",
     "STEP",
@@ -193,3 +194,18 @@ def speed_family(biped, speeds, base: GaitDesign | None = None, progress=None, o
                     if on_gait is not None:
                         on_gait(v, g)
     return out
+
+
+def gait_for_speed(biped, speed: float, design: GaitDesign | None = None, progress=None) -> Gait:
+    """The gait designed for ``speed`` [m/s] (negative: backward).
+
+    Speed is a constraint of the design and effort per distance is minimised
+    (:func:`gbmpc.gait.speed.design_for_speed`: the family's continuation chain).  This
+    replaces the former bisection on γ, which assumed the optimal speed to be continuous and
+    monotone in γ: it is not (plateaus near 0.72 m/s for γ 8000-20000, then a jump to
+    1.67 m/s), so a bisection could return a gait far from the asked speed.
+    """
+    v = float(speed) if isinstance(speed, (int, float)) else float("nan")
+    if not np.isfinite(v) or abs(v) < 0.02:
+        raise ValueError(f"speed must be a finite number with |speed| >= 0.02 m/s, got {speed!r}")
+    return design_for_speed(biped, v, design or speed_base(), progress=progress)

@@ -887,8 +887,12 @@ def _verify_graph(g: Graph, recompute: int, seed: int) -> None:
         fe, J = sg.first_edge, sg.cost_to_go
         if np.any(np.isnan(J)) or np.any(J == -np.inf):
             raise ValueError(f"subgraph {name!r}: cost_to_go holds NaN or -inf")
-        if not math.isfinite(sg.gamma) or sg.gamma < 0:
-            raise ValueError(f"subgraph {name!r}: gamma must be finite and >= 0")
+        # a speed motion's γ (its fitted speed-selecting cost) is negative walking backward
+        if not math.isfinite(sg.gamma) or (sg.gamma < 0 and sg.speed is None):
+            raise ValueError(
+                f"subgraph {name!r}: gamma must be finite and >= 0 (negative only for a speed "
+                f"motion), got {sg.gamma!r}"
+            )
         has = fe >= 0
         if np.any(has != np.isfinite(J)):
             i = int(np.flatnonzero(has != np.isfinite(J))[0])

@@ -9,8 +9,8 @@ A package of one concept per module, all names re-exported here:
 * :mod:`~gbmpc.transition.costs` -- :func:`midpoint_cost`, :func:`exact_cost`;
 * :mod:`~gbmpc.transition.invariance` -- the certificate (:func:`mode_invariance`, its
   verdict-only form :func:`mode_invariance_ok`, :func:`swing_height_derivatives`);
-* :mod:`~gbmpc.transition.interwaypoint` -- the III-F law (:func:`realtime_input`,
-  :class:`InterWaypointController`).
+* :mod:`~gbmpc.transition.interwaypoint` -- the III-F law, validated (:func:`realtime_input`;
+  the 1 kHz implementation is :mod:`gbmpc.realtime`).
 
 Between two waypoints ``x0 = (q0, qd0)`` and ``x1 = (q1, qd1)`` (each in R^10, angles [rad],
 rates [rad/s]) and a transition time ``h`` [s] the optimal trajectory of Problem 2 is the cubic
@@ -25,8 +25,8 @@ Costs of an edge (``u`` [N m] is the 6-vector of inputs, ``R`` (6, 6) its weight
   by Gauss--Legendre quadrature.
 
 :func:`mode_invariance` certifies (not just samples) that the swing ankle stays above the stance
-ankle on the open interval, :func:`realtime_input` and :class:`InterWaypointController` are the
-III-F control law.
+ankle on the open interval, :func:`realtime_input` is the
+III-F control law (validated; the 1 kHz implementation is :mod:`gbmpc.realtime`).
 
 Batched functions accept one edge (x0, x1 of shape (10,), scalar h) or k edges (shape (k, 10),
 h scalar or (k,)); ``mode`` is ``"L"``/``"R"`` or an array of k modes (edges are grouped by mode
@@ -43,8 +43,8 @@ generated closed-form batch kernels of ``gbmpc.kernels``), 1e4 random mode-L edg
 * the verdict alone (``mode_invariance_ok``, used by the graph build): 4 µs per edge with
   ``samples=64``, 1.7 µs with ``samples=16`` (2--3 µs on the candidate sets of
   ``benchmarks/bench_graph.py``, where ~40 % of the candidates fail);
-* ``InterWaypointController.input``: 7 µs per call (``realtime_input``, which validates
-  and rebuilds the cubic each call, ~100 µs).
+* ``realtime_input``: ~100 µs per call (it validates and rebuilds the cubic each call; the
+  real-time core, :mod:`gbmpc.realtime`, does the same in a few µs).
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ from __future__ import annotations
 from gbmpc.transition.costs import exact_cost, midpoint_cost
 from gbmpc.transition.edges import H_MAX, H_MIN, STATE_MAX, as_edges, check_weight
 from gbmpc.transition.hermite import cubic, hermite_coefficients
-from gbmpc.transition.interwaypoint import InterWaypointController, realtime_input
+from gbmpc.transition.interwaypoint import realtime_input
 from gbmpc.transition.invariance import (
     ModeInvariance,
     mode_invariance,
@@ -70,7 +70,6 @@ __all__ = [
     "mode_invariance_ok",
     "swing_height_derivatives",
     "realtime_input",
-    "InterWaypointController",
     "check_weight",
     "as_edges",
     "H_MIN",
@@ -86,7 +85,6 @@ MEASURED: dict[str, float] = {
     "mode_invariance_64_samples": 17.0,
     "mode_invariance_16_samples": 8.0,
     "mode_invariance_verdict_16_samples": 1.7,
-    "InterWaypointController.input": 7.3,
 }
 
 #: Former private names (kept so existing callers keep working).

@@ -1,14 +1,17 @@
-"""The III-F control law between two waypoints: realtime_input and InterWaypointController."""
+"""The III-F control law between two waypoints, validated and unhurried: :func:`realtime_input`.
+
+It is the reference the real-time core is tested against; the 1 kHz implementation (cubic on
+plain vectors, one preallocated inverse dynamics) is :mod:`gbmpc.realtime`.
+"""
 
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
-from gbmpc.model import MODES, Biped, check_mode, check_vector
-from gbmpc.transition.hermite import cubic, hermite_coefficients
+from gbmpc.model import Biped, check_mode, check_vector
+from gbmpc.transition.hermite import cubic
 
-__all__ = ["realtime_input", "InterWaypointController"]
+__all__ = ["realtime_input"]
 
 
 def realtime_input(biped: Biped, x_start_measured, x_target, h, tau, q, qd, mode) -> np.ndarray:
@@ -47,94 +50,3 @@ def realtime_input(biped: Biped, x_start_measured, x_target, h, tau, q, qd, mode
     check_mode(mode, "mode")
     _, _, v = cubic(x0, x1, h, float(tau))
     return biped.inverse_dynamics(q, qd, v, mode)
-
-
-class InterWaypointController:
-    """Real-time III-F controller: one cubic evaluation and one RNEA per call.
-
-    ``start_edge`` computes the cubic (re-anchored at the measured state) once per edge;
-    ``input`` then costs one affine evaluation of ``v*`` plus one Pinocchio RNEA on the
-    measured state, with preallocated buffers (the only allocation is Pinocchio's return).
-
-    Parameters
-    ----------
-    biped : Biped
-
-    Notes
-    -----
-    Uses the Pinocchio stance model of ``biped`` (its coordinate map ``q_pin = T q``) with
-    a private ``pinocchio.Data``, so it does not disturb other users of ``biped``. The
-    result equals :func:`realtime_input` (tested at 1e-12).
-    """
-
-    def __init__(self, biped: Biped) -> None:
-        if not isinstance(biped, Biped):
-            raise ValueError(f"biped must be a Biped, got {type(biped).__name__}")
-        self.biped = biped
-        self._stance = {}
-        for md in MODES:
-            mm = biped.stance_model(md)
-            self._stance[md] = (
-                mm.model,
-                mm.create_data(),
-                np.ascontiguousarray(mm.T),
-                np.ascontiguousarray(mm.T.T),
-                np.ascontiguousarray(mm.Binv),
-                np.asarray(mm.u_index),
-            )
-        self.mode: str | None = None
-        self.h = 0.0
-        self._c2 = np.zeros(5)  # v*(tau) = c2 + c3 * tau
-        self._c3 = np.zeros(5)
-        self._v = np.zeros(5)
-        self._qp = np.zeros(5)
-        self._qdp = np.zeros(5)
-        self._vp = np.zeros(5)
-        self._gen = np.zeros(5)
-        self._uI = np.zeros(5)
-        self._u = np.zeros(6)
-
-    def start_edge(self, x_measured, x_target, h, mode) -> None:
-        """Begin an edge: fit the cubic from the measured x(t_k) to the target in time h.
-
-        Parameters
-        ----------
-        x_measured, x_target : array_like (10,)
-            Measured state at the edge start and target waypoint [rad, rad/s].
-        h : float
-            Transition time [s], > 0.
-        mode : {"L", "R"}
-        """
-        x0 = check_vector(x_measured, "x_measured", 10)
-        x1 = check_vector(x_target, "x_target", 10)
-        if np.ndim(h) != 0:
-            raise ValueError(f"h must be a scalar, got shape {np.shape(h)}")
-        self.mode = check_mode(mode, "mode")
-        A = hermite_coefficients(x0, x1, h)
-        self.h = float(h)
-        self._c2[:] = 2.0 * A[2]
-        self._c3[:] = 6.0 * A[3]
-
-    def input(self, tau: float, q, qd, out: np.ndarray | None = None) -> np.ndarray:
-        """Input u (6,) [N m] at time ``tau`` [s] into the edge for the measured (q, qd).
-
-        ``q``, ``qd`` must be float arrays of shape (5,) (not validated: hot path).
-        The result is written to ``out`` if given, else to an internal buffer that the
-        next call overwrites (copy it to keep it).
-        """
-        if self.mode is None:
-            raise RuntimeError("start_edge must be called before input")
-        model, data, T, TT, Binv, ui = self._stance[self.mode]
-        v = self._v
-        np.multiply(self._c3, tau, out=v)
-        v += self._c2
-        np.dot(T, q, out=self._qp)
-        np.dot(T, qd, out=self._qdp)
-        np.dot(T, v, out=self._vp)
-        tau_pin = pin.rnea(model, data, self._qp, self._qdp, self._vp)
-        np.dot(TT, tau_pin, out=self._gen)
-        np.dot(Binv, self._gen, out=self._uI)
-        u = self._u if out is None else out
-        u[:] = 0.0
-        u[ui] = self._uI
-        return u
