@@ -71,6 +71,8 @@ def _config(args) -> RobustnessConfig:
         over["grid_step"] = args.grid
     if args.phases is not None:
         over["phases"] = tuple(float(v) / 100.0 for v in args.phases.split(","))
+    if args.random_P is not None:
+        over["random_P"] = tuple(float(v) for v in args.random_P.split(","))
     return RobustnessConfig.quick(**over) if args.quick else RobustnessConfig(**over)
 
 
@@ -188,6 +190,7 @@ def main(argv=None) -> int:
     ap.add_argument("--grid", type=float, default=None, help="headline law's grid [N s]")
     ap.add_argument("--phases", default=None, help="push phases [%% of a step], e.g. 10,50,90")
     ap.add_argument("--cap", type=float, default=None, help="largest single push [N s]")
+    ap.add_argument("--random-P", default=None, help="random-push bounds P [N s], e.g. 5,10,15")
     ap.add_argument(
         "--sections", default="push,random,paper_run", help="subset of push,random,paper_run"
     )
