@@ -196,8 +196,13 @@ def _speed_ramp_demo(args) -> int:
     ramp = SpeedRamp(law=args.law, rate=args.rate if args.rate > 0 else None)
     hz = "continuous" if ramp.rate is None else f"{ramp.rate:g} Hz"
     print(f"[2/3] speed ramp ({ramp.law} law, {hz}): {list(ramp.speeds)} m/s")
-    res = run_speed_ramp(graph, ramp)
+    from gbmpc import Biped, BipedParams
+
+    robot = graph.spec.robot if graph.spec is not None else None
+    biped = Biped(BipedParams(**robot)) if robot else Biped()
+    res = run_speed_ramp(graph, ramp, biped=biped, plant=_plant(args.plant, biped, "physical"))
     summary = res.summary()
+    summary["plant"] = args.plant
     print("[3/3] figures and summary")
     t, com, ach = res.speed_trace()
     traj = res.scenario.trajectory

@@ -178,7 +178,9 @@ class SpeedRampResult:
         return s
 
 
-def run_speed_ramp(graph, ramp: SpeedRamp | None = None, *, biped=None) -> SpeedRampResult:
+def run_speed_ramp(
+    graph, ramp: SpeedRamp | None = None, *, biped=None, plant=None
+) -> SpeedRampResult:
     """Run the speed ramp on a speed-family graph in the hybrid simulator."""
     from gbmpc.scenario import PaperScenario, run_paper_scenario
 
@@ -201,5 +203,5 @@ def run_speed_ramp(graph, ramp: SpeedRamp | None = None, *, biped=None) -> Speed
     # (1.1 s per step) would simulate a minute of standing after the last step
     n_steps = ramp.steps_per_phase * max(1, len(names) - 1)
     t_final = ramp.stand_time + 0.65 * (n_steps + 4) + ramp.settle_time
-    res = run_paper_scenario(graph, sc, biped=biped, t_final=t_final)
+    res = run_paper_scenario(graph, sc, biped=biped, t_final=t_final, plant=plant)
     return SpeedRampResult(res, ramp, names, {k: sp[k] for k in dict.fromkeys(names)})
