@@ -137,15 +137,29 @@ def _document(out_path, args, cfg, laws, results, machine, started, t0, cpu_tota
     plants = data.get("plants", {})
     entry = plants.get(args.plant, {}) if args.merge_laws else {}
     laws_out = dict(entry.get("laws", {}))
-    laws_out.update({law: results[law] for law in laws})
+    for law in laws:  # merged per section: a re-run section replaces that section only
+        merged = dict(laws_out.get(law, {}))
+        for k, v in results[law].items():
+            if k in ("wall_time_s", "cpu_time_s"):
+                merged[k] = {**merged.get(k, {}), **v}
+            else:
+                merged[k] = v
+        laws_out[law] = merged
     wall = time.perf_counter() - t0
+    this_run = {"started_utc": started, "sections": list(args.sections), "laws": laws}
+    this_run.update({"wall_time_s": wall, "cpu_time_s": cpu_total})
+    before = entry.get("runs")
+    if before is None and "wall_time_s" in entry:  # a file written without a run list
+        before = [{k: entry.get(k) for k in ("started_utc", "wall_time_s", "cpu_time_s")}]
+    runs = [r for r in before or [] if r.get("started_utc") != started] + [this_run]
     plants[args.plant] = {
         "laws": laws_out,
         "config": asdict(cfg),
         "quick": bool(args.quick),
         "headline_grid_law": args.headline,
-        "wall_time_s": wall,
-        "cpu_time_s": cpu_total,
+        "wall_time_s": sum(r["wall_time_s"] for r in runs),
+        "cpu_time_s": sum(r["cpu_time_s"] for r in runs),
+        "runs": runs,
         "started_utc": started,
         "machine": {**machine, "loadavg_now": list(os.getloadavg())},
         "jobs": args.jobs,
@@ -156,7 +170,7 @@ def _document(out_path, args, cfg, laws, results, machine, started, t0, cpu_tota
             "headline_law": args.headline,
             "plants": plants,
             "machine": machine,
-            "wall_time_s": wall,
+            "wall_time_s": plants[args.plant]["wall_time_s"],
         }
     )
     return data
