@@ -399,6 +399,15 @@ def plot_robustness_map(result, path=None, plant="sim", laws=None, gaits=None):
     )
     cmap = ListedColormap(["white", "tab:red", "tab:green"])
     cap = max(float(entry.get("config", {}).get("grid_cap", 40.0)), 1.0)
+    tried = [
+        (float(t[0]), float(laws_d[law].get("grid_step_Ns", 1.0)))
+        for law in laws
+        for cells in laws_d[law].get("push_trials", {}).values()
+        for dirs in cells.values()
+        for lst in dirs.values()
+        for t in lst
+    ]
+    top = max([p + 1.5 * st for p, st in tried] + [5.0])  # the trials, not the whole cap
     for r, gait in enumerate(gaits):
         for c, law in enumerate(laws):
             ax = axes[r, c]
@@ -433,6 +442,7 @@ def plot_robustness_map(result, path=None, plant="sim", laws=None, gaits=None):
                     if v is not None:
                         ax.hlines(sgn * (v + step / 2), j - 0.5, j + 0.5, colors="k", lw=1.5)
             ax.axhline(0.0, color="0.5", lw=0.5)
+            ax.set_ylim(-top, top)
             ax.set_xticks(range(len(phases)))
             ax.set_xticklabels([f"{ph} %" for ph in phases])
             ax.set_title(f"{law}, {gait}", fontsize=10)
