@@ -730,7 +730,11 @@ def summary_markdown(doc: Mapping, plant: str = "sim") -> str:
         lines.append("|---" * (len(cols) + 1) + "|")
 
         def cell(res) -> str:
-            return "completes" if res["completed"] else f"falls, step {res['steps']}"
+            if res["completed"]:
+                return "completes"
+            t = res.get("fail_time")
+            at = f" at {t:.2f} s" if t is not None else ""
+            return f"falls{at} ({res['steps']} steps)"
 
         for law in run_laws:
             d = laws[law]
