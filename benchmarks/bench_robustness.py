@@ -74,6 +74,25 @@ def _config(args) -> RobustnessConfig:
     return RobustnessConfig.quick(**over) if args.quick else RobustnessConfig(**over)
 
 
+def _nmpc_factory(biped: Biped, graph):
+    """The NMPC baseline (gbmpc.baselines.nmpc, IPOPT + gcc jit) as a controller factory."""
+    from gbmpc.baselines.nmpc import Motion, NMPCController, NMPCOptions, _stance, load_motion
+
+    motions = {m: load_motion(ROOT / "gaits" / f"{m}.json", m) for m in ("slow", "fast")}
+    i = int(np.flatnonzero(graph.motions == "stand")[0])
+    x_st, m_st = graph.states[i], str(graph.modes[i])
+    motions["stand"] = Motion("stand", "stand", 0.0, 0.8, _stance(x_st, m_st))
+    opt = NMPCOptions(jit=True)
+
+    def factory(motion: str):
+        j = int(np.flatnonzero(graph.names == f"{motion}.a")[0]) if motion != "stand" else i
+        return NMPCController(
+            biped, motions, motion, opt, mode0=str(graph.modes[j]), standing=motion == "stand"
+        )
+
+    return factory
+
+
 def _job(law: str, section: str, part, args) -> tuple[str, str, dict, float]:
     """One piece of the protocol: a law's push map of one gait, random pushes of one P, or
     its paper runs."""
@@ -84,14 +103,15 @@ def _job(law: str, section: str, part, args) -> tuple[str, str, dict, float]:
     graph = build_graph(GraphSpec.from_toml(args.config), biped)
     cfg = _config(args)
     if section == "push":
-        cfg = replace(cfg, gaits=(part,))
+        cfg = replace(cfg, gaits=(part[0],), phases=(part[1],))
     elif section == "random":
         cfg = replace(cfg, random_P=(part,))
     step = cfg.grid_step if law == args.headline else cfg.grid_step_other
     with tqdm(desc=f"{args.plant}/{law}/{section}/{part}", unit="sim", leave=False) as bar:
+        factory = _nmpc_factory(biped, graph) if law == "nmpc" else law_factory(graph, biped, law)
         res = evaluate_law(
             graph,
-            law_factory(graph, biped, law),
+            factory,
             cfg,
             biped=biped,
             plant_factory=lambda b, mu: make_plant(args.plant, b, mu=mu),
@@ -156,7 +176,9 @@ def _document(out_path, args, cfg, laws, results, machine, started, t0, cpu_tota
         "laws": laws_out,
         "config": asdict(cfg),
         "quick": bool(args.quick),
-        "headline_grid_law": args.headline,
+        "headline_grid_law": entry.get("headline_grid_law", args.headline)
+        if args.merge_laws
+        else args.headline,
         "wall_time_s": sum(r["wall_time_s"] for r in runs),
         "cpu_time_s": sum(r["cpu_time_s"] for r in runs),
         "runs": runs,
@@ -167,7 +189,9 @@ def _document(out_path, args, cfg, laws, results, machine, started, t0, cpu_tota
     data.update(
         {
             "schema": SCHEMA,
-            "headline_law": args.headline,
+            "headline_law": data.get("headline_law", args.headline)
+            if args.merge_laws
+            else args.headline,
             "plants": plants,
             "machine": machine,
             "wall_time_s": plants[args.plant]["wall_time_s"],
@@ -216,9 +240,9 @@ def main(argv=None) -> int:
     ap.add_argument("--merge-laws", action="store_true", help="keep other laws of this plant")
     args = ap.parse_args(argv)
     laws = [s.strip() for s in args.laws.split(",") if s.strip()]
-    bad = [law for law in laws if law not in LAWS]
+    bad = [law for law in laws if law not in (*LAWS, "nmpc")]
     if not laws or bad:
-        ap.error(f"--laws must be among {', '.join(LAWS)}; got {args.laws!r}")
+        ap.error(f"--laws must be among {', '.join(LAWS)}, nmpc; got {args.laws!r}")
     args.headline = args.headline or laws[0]
     if args.headline not in laws:
         ap.error(f"--headline must be one of --laws, got {args.headline!r}")
@@ -235,11 +259,13 @@ def main(argv=None) -> int:
     machine = _machine()
     tasks = []  # cheap sections first: a run cut short keeps the push maps and paper runs
     if "push" in args.sections:
-        tasks += [(law, "push", g) for g in cfg.gaits for law in laws]
+        gaits = {law: ("slow",) if law == "nmpc" else cfg.gaits for law in laws}  # NMPC: slow
+        tasks += [(law, "push", (g, ph)) for law in laws for g in gaits[law] for ph in cfg.phases]
+    other = [law for law in laws if law != "nmpc"]  # the NMPC: single-push map only
     if "paper_run" in args.sections:
-        tasks += [(law, "paper_run", None) for law in laws]
+        tasks += [(law, "paper_run", None) for law in other]
     if "random" in args.sections:
-        tasks += [(law, "random", P) for P in cfg.random_P for law in laws]
+        tasks += [(law, "random", P) for P in cfg.random_P for law in other]
     results: dict[str, dict] = {law: {"wall_time_s": {}, "cpu_time_s": {}} for law in laws}
     cpu_total = 0.0
     out_path = Path(args.out)
