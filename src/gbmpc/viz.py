@@ -416,6 +416,10 @@ def plot_robustness_map(result, path=None, plant="sim", laws=None, gaits=None):
             trials = d.get("push_trials", {}).get(gait, {})
             step = float(d.get("grid_step_Ns", 1.0))
             phases = sorted(cells, key=float)
+            if not phases:  # this law was not measured on this gait
+                ax.set_axis_off()
+                ax.text(0.5, 0.5, f"{law}, {gait}:\nnot measured", ha="center", va="center")
+                continue
             n = int(round(cap / step))
             img = np.zeros((2 * n + 1, max(len(phases), 1)))
             for j, ph in enumerate(phases):
