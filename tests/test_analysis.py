@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gbmpc.analysis.perturb import ActuationDelay, SensorNoise, friction, scaled_torso
-from gbmpc.analysis.plant import SimPlant, make_plant
+from gbmpc.analysis.plant import make_plant
 from gbmpc.analysis.robustness import (
     PaperRun,
     RobustnessConfig,
@@ -27,6 +27,7 @@ from gbmpc.analysis.robustness import (
 )
 from gbmpc.analysis.survival import Scenario, run_scenario, survival_sweep
 from gbmpc.model import Biped, BipedParams
+from gbmpc.plants import HybridPlant
 from gbmpc.simulate import FallCriteria, Push, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -286,7 +287,7 @@ def test_a_large_push_tips_the_paper_law_a_small_one_does_not(graph):
     foot, so continuity keeps it there); 30 N s (≈ 0.5 m/s on 60 kg) tips the foot.
     """
     cfg = RobustnessConfig(gaits=("slow",), phases=(0.5,), push_step=0, further_steps=1)
-    plant = SimPlant(BIPED)
+    plant = HybridPlant(BIPED)
     fac = law_factory(graph, BIPED, "paper")
     small = push_map(
         graph, fac, plant, replace(cfg, grid_step=0.1, grid_step_other=0.1, grid_cap=0.1), 0.1
@@ -311,7 +312,7 @@ def test_paper_run_driver_matches_the_scenario(graph):
     i = int(np.flatnonzero(graph.motions == "stand")[0])
     drv = PaperRun(law_factory(graph, BIPED, "reanchor")("stand"))
     drv.reset(graph.states[i], str(graph.modes[i]))
-    traj = SimPlant(BIPED).simulate(drv, graph.states[i], str(graph.modes[i]), drv.t_final())
+    traj = HybridPlant(BIPED).simulate(drv, graph.states[i], str(graph.modes[i]), drv.t_final())
     assert traj.steps == ref.steps == 10 and not traj.fell
     np.testing.assert_allclose([e.t for e in traj.events], [e.t for e in ref.events], atol=1e-9)
 
