@@ -10,12 +10,11 @@ calls ``on_impact(t, x_plus, new_mode)`` with the measured state.  The result is
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from typing import Protocol, runtime_checkable
 
-import numpy as np
-
 from gbmpc.simulate import Push, Trajectory
+from gbmpc.simulate.segment import ControllerAdapter
 
 __all__ = ["Plant", "as_controller"]
 
@@ -57,38 +56,7 @@ class Plant(Protocol):
     def parameters(self) -> dict: ...
 
 
-class _Adapter:
-    """Uniform ``update(t, x, mode) -> u (copy)`` and ``on_impact`` over both controller kinds."""
-
-    def __init__(self, controller) -> None:
-        update = getattr(controller, "update", None)
-        if callable(update):
-            self._update: Callable | None = update
-            self._plain = None
-            on_impact = getattr(controller, "on_impact", None)
-            self.on_impact: Callable | None = on_impact if callable(on_impact) else None
-        elif callable(controller):
-            self._update = None
-            self._plain = controller
-            self.on_impact = None
-        else:
-            raise ValueError(
-                "controller must have update(t, x) or be a callable f(t, x, mode), "
-                f"got {type(controller).__name__}"
-            )
-
-    def __call__(self, t: float, x: np.ndarray, mode: str) -> np.ndarray:
-        if self._plain is not None:
-            u = self._plain(t, x.copy(), mode)
-        else:
-            u = self._update(t, x.copy())
-        u = np.array(u, dtype=float)  # a copy: the controller's buffer is reused
-        if u.shape != (6,) or not np.all(np.isfinite(u)):
-            raise ValueError(f"controller output u must be finite with shape (6,), got {u!r}")
-        return u
-
-
-def as_controller(controller) -> _Adapter:
+def as_controller(controller) -> ControllerAdapter:
     """Wrap ``controller`` (``update``/``on_impact`` object or ``f(t, x, mode)``) for a plant.
 
     The wrapper's ``__call__(t, x, mode)`` returns a fresh, validated (6,) copy of ``u``; its
@@ -99,4 +67,4 @@ def as_controller(controller) -> _Adapter:
     ValueError
         If ``controller`` is neither kind.
     """
-    return _Adapter(controller)
+    return ControllerAdapter(controller)

@@ -34,7 +34,7 @@ from gbmpc.simulate.segment import (
     _ON_GROUND,
     _OTHER,
     _PROFILES,
-    _Controller,
+    ControllerAdapter,
     _effective,
     _forward_dynamics_fn,
     _geometry,
@@ -503,7 +503,7 @@ def simulate(
     """
     if not isinstance(biped, Biped):
         raise ValueError(f"biped must be a Biped, got {type(biped).__name__}")
-    ctl = _Controller(controller)
+    ctl = ControllerAdapter(controller)
     x0 = check_vector(x0, "x0", 10).copy()
     if not isinstance(mode0, str):
         raise ValueError(f"mode0 must be 'L' or 'R', got {mode0!r}")

@@ -33,7 +33,16 @@ _NOLIFT_TOL = 1e-12  # below the ground by this much before the foot has lifted:
 
 
 # ---------------------------------------------------------------------- controller
-class _Controller:
+class ControllerAdapter:
+    """Uniform ``__call__(t, x, mode) -> u`` and ``on_impact`` over both controller kinds.
+
+    ``controller`` is an object with ``update(t, x)`` (and optionally ``on_impact(t, x_plus,
+    new_mode)``; :class:`gbmpc.realtime.Controller`) or a callable ``f(t, x, mode)``.  Each call
+    passes a copy of ``x`` and returns a fresh, validated (6,) copy of ``u`` (the controller's
+    buffer is reused).  Every plant (the hybrid engine, :mod:`gbmpc.plants`) drives its
+    controller through this one adapter.
+    """
+
     def __init__(self, controller) -> None:
         update = getattr(controller, "update", None)
         if callable(update):
@@ -56,7 +65,7 @@ class _Controller:
             u = self._plain(t, x.copy(), mode)
         else:
             u = self._update(t, x.copy())
-        u = np.asarray(u, dtype=float)
+        u = np.array(u, dtype=float)  # a copy: the controller's buffer is reused
         if u.shape != (6,) or not np.all(np.isfinite(u)):
             raise ValueError(f"controller output u must be finite with shape (6,), got {u!r}")
         return u
