@@ -91,14 +91,16 @@ def bench_update(graph, biped, law, calls):
         dt[i] = pc() - t0
     us = dt / 1e3
     # edge change (advance to the next edge): fresh controllers
+    # (the state at the next waypoint is looked up before the clock starts)
     chg = []
-    for _ in range(50):
+    xa, xb = graph.states[a], graph.states[node(graph, "slow.b")]
+    for _ in range(200):
         c = GraphController(graph, biped, "slow", law)
-        c.reset(graph.states[a], "L")
-        c.update(0.0, graph.states[a])
-        h = graph.edges.h[c.edge]
+        c.reset(xa, "L")
+        c.update(0.0, xa)
+        h = float(graph.edges.h[c.edge])
         t0 = pc()
-        c.update(h, graph.states[node(graph, "slow.b")])
+        c.update(h, xb)
         chg.append((pc() - t0) / 1e3)
     return {
         "calls": calls,

@@ -410,7 +410,10 @@ def test_update_allocates_nothing(graph, law):
     finally:
         tracemalloc.stop()
     assert u is u0
-    assert after - before <= 0, after - before  # nothing kept per call
+    # nothing kept per call: the smallest Python object is 16 B, so anything kept per call
+    # would keep >= 32 kB over these 2000 calls; one-time entries of NumPy's small caches
+    # (measured 32 B) are not per call
+    assert after - before <= 128, after - before
     # transient scalars and Pinocchio's return only; on ticks where the contact QP is solved
     # (laws qp, mpc) also DAQP's result (x, multipliers, info): measured 3.5 kB
     bound = 2048 if law not in ("qp", "mpc") else 4096

@@ -50,6 +50,19 @@ def test_cubic_meets_its_four_boundary_conditions(x0, x1, h):
     np.testing.assert_allclose(qd, x1[5:], atol=1e-10 * scale / h)
 
 
+def test_cubic_fit_acceleration_rows_are_the_second_derivative():
+    """The six-row fit: rows 4, 5 are q̈*(τ) = c2 + c3 τ, checked by central differences."""
+    rng = np.random.default_rng(11)
+    x0, x1, h = rng.normal(size=10), rng.normal(size=10), 0.35
+    K = fit_cubic(x0, x1, h, np.empty((6, 5)))
+    e = 1e-4
+    for t in (0.0, 0.1, 0.35):
+        q = [np.polynomial.polynomial.polyval(t + d, K[:4]) for d in (-e, 0.0, e)]
+        np.testing.assert_allclose(K[4] + K[5] * t, (q[2] - 2 * q[1] + q[0]) / e**2, atol=1e-5)
+    # and the four-row fit is the same cubic
+    np.testing.assert_allclose(fit_cubic(x0, x1, h, np.empty((4, 5))), K[:4], rtol=0, atol=0)
+
+
 def test_cubic_derivatives_by_finite_differences():
     rng = np.random.default_rng(3)
     x0, x1, h = rng.normal(size=10), rng.normal(size=10), 0.6
@@ -81,6 +94,10 @@ def test_inverse_dynamics_then_forward_dynamics_returns_the_acceleration(mode, p
         u = dyn.inverse_dynamics(mode, q, qd, v).copy()
         assert u[5 if mode == "L" else 4] == 0.0  # the swing ankle carries no torque
         np.testing.assert_allclose(biped.forward_dynamics(q, qd, u, mode), v, atol=1e-9)
+        # the per-tick path of the paper / reanchor laws: the acceleration given as T v
+        dyn.to_pin(mode, v[None, :], dyn.v_pin[None, :])
+        u_pin = dyn.inverse_dynamics_pin(mode, np.r_[q, qd])
+        np.testing.assert_allclose(biped.forward_dynamics(q, qd, u_pin, mode), v, atol=1e-9)
 
 
 def test_standing_still_the_foot_carries_the_weight_under_the_com():

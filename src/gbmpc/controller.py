@@ -106,6 +106,7 @@ import bisect
 import math
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -113,7 +114,7 @@ from gbmpc.graph import Graph
 from gbmpc.model import Biped, check_mode, check_vector
 from gbmpc.policy import EdgePolicy, TablePolicy
 from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
-from gbmpc.realtime.cubic import fit_cubic
+from gbmpc.realtime.cubic import CubicFitter
 from gbmpc.realtime.dynamics import StanceDynamics
 from gbmpc.replan import MeasuredStatePlanner, PlannerOptions
 
@@ -175,8 +176,7 @@ class ResetResult:
     motion: str
 
 
-@dataclass(frozen=True)
-class Decision:
+class Decision(NamedTuple):
     """One decision of the controller (an entry of :attr:`GraphController.log`).
 
     ``event`` is one of ``start`` (first edge after a reset), ``edge`` (next edge at a waypoint),
@@ -205,9 +205,10 @@ class _Segment:
         "t0",
         "t1",
         "t_next",
+        "K",
         "A",
-        "c2",
-        "c3",
+        "C",
+        "Cp",
         "x0",
         "mode",
         "edge",
@@ -217,28 +218,26 @@ class _Segment:
         "late",
     )
 
-    def __init__(self, t0, t1, t_next, A, x0, mode, edge, src, dst, kind):
+    def __init__(self, t0, t1, t_next, K, x0, mode, edge, src, dst, kind, dyn):
         self.t0 = float(t0)
         self.t1 = float(t1)  # planned arrival at dst (inf: extension)
         self.t_next = float(t_next)  # next advance (edge end or re-anchor)
-        self.set(A, x0)
         self.mode = mode
+        self.Cp = np.empty((2, 5))
+        self.set(K, x0, dyn)
         self.edge = int(edge)
         self.src = int(src)
         self.dst = int(dst)
         self.kind = kind  # "edge" or "reanchor"
         self.late = False  # past its planned arrival at a pre-impact node, no touchdown yet
 
-    def set(self, A, x0) -> None:
-        self.A = A  # (4, 5): q* = A0 + A1 τ + A2 τ² + A3 τ³
-        self.c2 = 2.0 * self.A[2]  # v* = c2 + c3 τ
-        self.c3 = 6.0 * self.A[3]
-        self.x0 = np.array(x0, dtype=float)  # the anchor (measured state at t0)
-
-
-def _fit(x0: np.ndarray, x1: np.ndarray, h: float) -> np.ndarray:
-    """Coefficients (4, 5) of the cubic from x0 to x1 in h s (a new array per segment)."""
-    return fit_cubic(x0, x1, h, np.empty((4, 5)))
+    def set(self, K, x0, dyn: StanceDynamics) -> None:
+        """Take the fit ``K`` (6, 5) of :class:`CubicFitter` and the anchor ``x0`` (10,)."""
+        self.K = K
+        self.A = K[:4]  # (4, 5): q* = A0 + A1 τ + A2 τ² + A3 τ³
+        self.C = K[4:]  # (2, 5): v* = C0 + C1 τ
+        dyn.to_pin(self.mode, self.C, self.Cp)  # the same rows in Pinocchio coordinates
+        self.x0 = x0.copy()  # the anchor (measured state at t0)
 
 
 def _positive(value, name: str, allow_zero: bool = False) -> float:
@@ -365,6 +364,13 @@ class GraphController:
         self._dst = E.dst
         self._h = E.h
         self._imp = E.is_impact
+        # the same as Python lists, for the scalar lookups of a decision
+        self._mode_of = graph.modes.tolist()
+        self._kind_of = graph.kinds.tolist()
+        self._dst_of = E.dst.tolist()
+        self._h_of = E.h.tolist()
+        self._imp_of = E.is_impact.tolist()
+        self._state_of = list(graph.states)  # row views
         imp = E.is_impact
         self._post_of = {int(s): int(d) for s, d in zip(E.src[imp], E.dst[imp], strict=True)}
         # law and buffers
@@ -384,7 +390,7 @@ class GraphController:
         if not isinstance(policy, EdgePolicy):
             raise ValueError(f"policy must be an EdgePolicy, got {type(policy).__name__}")
         self.policy = policy
-        self._tick = np.zeros(1, dtype=np.int64)  # calls (in place: no allocation per tick)
+        self._tick = 0  # calls that take decisions (the policy's cache key)
         self.decision_times: list[float] = []  # wall time [s] of every measured-state decision
         self._x = np.zeros(10)
         self._q = self._x[:5]
@@ -394,6 +400,11 @@ class GraphController:
         self._S = np.zeros((3, 5))  # q*, q̇*, v*
         self._e = np.zeros(5)
         self._v = np.zeros(5)
+        self._tv = np.ones(2)  # (1, τ): v* = (1, τ) C
+        self._fitter = CubicFitter()
+        self._fast = law in ("paper", "reanchor")  # reference in Pinocchio coordinates
+        self._vpin = self._dyn.v_pin
+        self._id_pin = self._dyn.inverse_dynamics_pin
         self._segs: list[_Segment] = []
         self._starts: list[float] = []
         self._node = -1
@@ -407,9 +418,13 @@ class GraphController:
         if x0 is not None:
             self.reset(x0, mode0, t0)
 
+    def _fit(self, x0: np.ndarray, x1: np.ndarray, h: float) -> np.ndarray:
+        """Coefficients (6, 5) of the cubic from x0 to x1 in h s (a new array per segment)."""
+        return self._fitter.fit(x0, x1, h, np.empty((6, 5)))
+
     def _sub(self):
         """The active motion's subgraph, from the edge policy."""
-        return self.policy.subgraph(self._motion, int(self._tick[0]))
+        return self.policy.subgraph(self._motion, self._tick)
 
     # ------------------------------------------------------------------ validation
     def _check_motion(self, name) -> str:
@@ -670,15 +685,15 @@ class GraphController:
         self._pending = None
         sub = self._sub()
         e = int(sub.first_edge[node])
-        if e < 0 or self._imp[e]:
-            new = self.nearest(x, str(self._modes[node]))
+        if e < 0 or self._imp_of[e]:
+            new = self.nearest(x, self._mode_of[node])
             self.log.append(
                 Decision(t, "dead_end", self._motion, node, detail=f"re-entry at node {new}")
             )
             node, e = new, int(sub.first_edge[new])
         self._node = node
-        h = float(self._h[e])
-        dst = int(self._dst[e])
+        h = self._h_of[e]
+        dst = self._dst_of[e]
         t1 = t_plan + h
         detail = ""
         if t1 - t < 0.5 * h:
@@ -689,9 +704,21 @@ class GraphController:
                 t, x, node, f"{event}: edge to {dst} not valid from the measured state"
             ):
                 return
-        A = _fit(x, self._X[dst], t1 - t)
+        K = self._fit(x, self._state_of[dst], t1 - t)
         self._push(
-            _Segment(t, t1, self._t_next(t, t1), A, x, str(self._modes[node]), e, node, dst, "edge")
+            _Segment(
+                t,
+                t1,
+                self._t_next(t, t1),
+                K,
+                x,
+                self._mode_of[node],
+                e,
+                node,
+                dst,
+                "edge",
+                self._dyn,
+            )
         )
         self.log.append(Decision(t, event, self._motion, node, e, dst, h, detail))
 
@@ -702,7 +729,7 @@ class GraphController:
         accepted as valid.
         """
         tic = time.perf_counter()
-        mode = str(self._modes[node])
+        mode = self._mode_of[node]
         pl = self._planner
         nodes, hh = np.array([dst]), np.array([h])
         _, viol = pl.evaluate(x, mode, self._sub(), nodes, hh)
@@ -713,7 +740,7 @@ class GraphController:
     def _replan(self, t: float, x: np.ndarray, node: int, reason: str) -> bool:
         """Measured-state decision: new target and arrival from (t, x); False if none valid."""
         tic = time.perf_counter()
-        mode = str(self._modes[node])
+        mode = self._mode_of[node]
         plan = self._planner.decide(x, mode, self._sub())
         self._t_replan = t
         if plan.node < 0:
@@ -723,8 +750,12 @@ class GraphController:
             )
             return False
         t1 = t + plan.h
-        A = _fit(x, self._X[plan.node], plan.h)
-        self._push(_Segment(t, t1, self._t_next(t, t1), A, x, mode, -1, node, plan.node, "replan"))
+        K = self._fit(x, self._state_of[plan.node], plan.h)
+        self._push(
+            _Segment(
+                t, t1, self._t_next(t, t1), K, x, mode, -1, node, plan.node, "replan", self._dyn
+            )
+        )
         self._node = node
         self.decision_times.append(time.perf_counter() - tic)
         detail = (
@@ -760,25 +791,26 @@ class GraphController:
                         seg.t_next = self._t_next(t, seg.t1)
                         self._reanchor_skips += 1
                         continue
-                A = _fit(x, self._X[seg.dst], seg.t1 - t)
+                K = self._fit(x, self._state_of[seg.dst], seg.t1 - t)
                 self._push(
                     _Segment(
                         t,
                         seg.t1,
                         self._t_next(t, seg.t1),
-                        A,
+                        K,
                         x,
                         seg.mode,
                         seg.edge,
                         seg.src,
                         seg.dst,
                         "reanchor",
+                        self._dyn,
                     )
                 )
                 self._reanchors += 1
                 continue
             node = seg.dst
-            if self._kinds[node] == "pre_impact":  # late touchdown: extrapolate the cubic
+            if self._kind_of[node] == "pre_impact":  # late touchdown: extrapolate the cubic
                 seg.late = True
                 seg.t_next = math.inf
                 self.log.append(
@@ -802,8 +834,8 @@ class GraphController:
         the simulator's own call at that time (after a step, a push or a touchdown) carries the
         accepted state.
         """
-        A = _fit(x, self._X[seg.dst], seg.t1 - seg.t0)
-        seg.set(A, x)
+        K = self._fit(x, self._state_of[seg.dst], seg.t1 - seg.t0)
+        seg.set(K, x, self._dyn)
 
     def _segment_at(self, t: float) -> _Segment:
         i = bisect.bisect_right(self._starts, t) - 1
@@ -817,15 +849,16 @@ class GraphController:
         validated the set-up). Returns an internal buffer that the next call overwrites
         (copy it to keep it).
         """
-        self._tick += 1
         if self._node < 0:
             raise RuntimeError("reset(x0, mode, t0) must be called before update")
         if not self._segs:
             if not t >= self._t0 - 1e-12:
                 raise ValueError(f"t = {t!r} is before the reset time t0 = {self._t0}")
+            self._tick += 1
             self._start_edge(self._node, t, x, self._t0, "start")
         last = self._segs[-1]
         if t >= last.t_next:
+            self._tick += 1
             self._advance(t, x)
             seg = self._segs[-1]
             self._t_last = t
@@ -839,12 +872,15 @@ class GraphController:
                 self._reanchor_in_place(seg, x)
         else:
             seg = self._segment_at(t)
-        tau = t - seg.t0
+        tv = self._tv
+        tv[1] = tau = t - seg.t0
+        if self._fast:  # T v* = (1, τ) C T' in the segment's Pinocchio coordinates
+            np.dot(tv, seg.Cp, out=self._vpin)
+            return self._id_pin(seg.mode, x)
         self._x[:] = x
         v = self._v
         if self.law != "pd":
-            np.multiply(seg.c3, tau, out=v)  # v* = c2 + c3 τ
-            v += seg.c2
+            np.dot(tv, seg.C, out=v)  # v* = C0 + C1 τ
             u = self._track(seg.mode, self._q, self._qd, v)
             if (
                 self._planner is not None
@@ -852,12 +888,12 @@ class GraphController:
                 and t - self._t_replan >= self.replan_min
                 and seg is self._segs[-1]
                 and not seg.late
-                and self._replan(t, self._x, seg.src, "contact limit active")
             ):
-                seg = self._segs[-1]
-                np.multiply(seg.c3, 0.0, out=v)
-                v += seg.c2
-                u = self._track(seg.mode, self._q, self._qd, v)
+                self._tick += 1
+                if self._replan(t, self._x, seg.src, "contact limit active"):
+                    seg = self._segs[-1]
+                    v[:] = seg.C[0]
+                    u = self._track(seg.mode, self._q, self._qd, v)
             return u
         P = self._P
         P[0, 1] = tau
@@ -905,9 +941,9 @@ class GraphController:
         self._pending = None
         on_plan = (
             seg is not None
-            and self._kinds[seg.dst] == "pre_impact"
+            and self._kind_of[seg.dst] == "pre_impact"
             and seg.dst in self._post_of
-            and self._modes[self._post_of[seg.dst]] == new_mode
+            and self._mode_of[self._post_of[seg.dst]] == new_mode
             and abs(t - seg.t1) <= self.impact_window
         )
         if on_plan:
@@ -953,16 +989,16 @@ class GraphController:
             raise RuntimeError("no node: reset first or pass node")
         t = self._t0 if t0 is None else float(t0)
         sub = self._sub()
-        out = [(t, node, str(self._kinds[node]))]
+        out = [(t, node, self._kind_of[node])]
         while True:
             e = int(sub.first_edge[node])
             if e < 0:
                 break
-            t_next = t + float(self._h[e])
+            t_next = t + self._h_of[e]
             if t_next > t_final:
                 break
-            t, node = t_next, int(self._dst[e])
-            out.append((t, node, str(self._kinds[node])))
+            t, node = t_next, self._dst_of[e]
+            out.append((t, node, self._kind_of[node]))
             if len(out) > 100000:
                 break
         return out

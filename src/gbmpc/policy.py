@@ -20,8 +20,9 @@ class EdgePolicy(Protocol):
     """A source of the active motion's subgraph.
 
     ``subgraph(motion, tick)`` returns the :class:`Subgraph` to decide with; ``tick`` counts the
-    controller's calls (``update``, ``on_impact``, ``reset``), so that a policy may reuse one
-    computation for all look-ups of one call.
+    controller's calls that take decisions (``reset``, ``on_impact``, and the ``update`` calls
+    that start an edge, re-anchor or re-plan), so that a policy may reuse one computation for
+    all look-ups of one call.
     """
 
     def subgraph(self, motion: str, tick: int) -> Subgraph: ...

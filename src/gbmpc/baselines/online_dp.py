@@ -57,7 +57,7 @@ class OnlineDPPolicy:
     def subgraph(self, motion: str, tick: int):
         """The DP (18) for ``motion``, solved now (one solve per controller call ``tick``)."""
         # Several look-ups within one decision (e.g. the edge and the re-entry check) reuse the
-        # solve of that call; every new call of update / on_impact / reset solves again.
+        # solve of that call; every new deciding call of update / on_impact / reset solves again.
         key = (motion, tick)
         if key == self._cache_key:
             return self._cache

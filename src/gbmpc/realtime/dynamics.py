@@ -30,13 +30,15 @@ __all__ = ["StanceDynamics"]
 
 
 class _Mode:
-    __slots__ = ("model", "data", "T", "P_id", "ankle", "ui")
+    __slots__ = ("model", "data", "T", "TT", "T2", "P_id", "ankle", "ui")
 
     def __init__(self, biped: Biped, mode: str) -> None:
         mm = biped.stance_model(mode)
         self.model = mm.model
         self.data = mm.model.createData()
         self.T = np.ascontiguousarray(mm.T)
+        self.TT = np.ascontiguousarray(mm.T.T)
+        self.T2 = np.kron(np.eye(2), self.T)  # (10, 10): x -> (T q, T q̇)
         self.P_id = np.ascontiguousarray(mm.P_id)  # (6, 5): u = P_id τ_pin
         self.ui = np.asarray(mm.u_index)
         self.ankle = int(mm.u_index[4])  # index of the stance-ankle torque in u
@@ -65,9 +67,13 @@ class StanceDynamics:
         self.gravity = float(p.gravity)
         self.ankle_height = float(p.ankle_height)
         self._m = {md: _Mode(biped, md) for md in MODES}
-        self._qp = np.zeros(5)
-        self._qdp = np.zeros(5)
-        self._vp = np.zeros(5)
+        self._xp = np.zeros(10)  # (T q, T q̇): Pinocchio coordinates
+        self._qp = self._xp[:5]
+        self._qdp = self._xp[5:]
+        #: the commanded acceleration in Pinocchio coordinates (T v), input of
+        #: :meth:`inverse_dynamics_pin`
+        self.v_pin = np.zeros(5)
+        self._vp = self.v_pin
         self.u = np.zeros(6)
         #: (F_x [N], N [N], m_a [N m]) of the last :meth:`inverse_dynamics` with wrench=True
         self.wrench = np.zeros(3)
@@ -90,6 +96,24 @@ class StanceDynamics:
         """
         md = self._m[mode]
         self._load(md, q, qd, v)
+        return self._solve(md, wrench)
+
+    def inverse_dynamics_pin(self, mode: str, x: np.ndarray) -> np.ndarray:
+        """u (6,) [N m] for the state ``x`` (10,) and the acceleration in :attr:`v_pin`.
+
+        The same inverse dynamics as :meth:`inverse_dynamics` with ``v`` given as ``T v``
+        (Pinocchio coordinates of ``mode``, see :meth:`to_pin`): the per-tick path of the
+        laws whose reference is stored in those coordinates.
+        """
+        md = self._m[mode]
+        np.dot(md.T2, x, out=self._xp)
+        return self._solve(md, False)
+
+    def to_pin(self, mode: str, rows: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Rows of accelerations (k, 5) in Pinocchio coordinates (``rows Tᵀ``) into ``out``."""
+        return np.dot(rows, self._m[mode].TT, out=out)
+
+    def _solve(self, md: _Mode, wrench: bool) -> np.ndarray:
         tau = pin.rnea(md.model, md.data, self._qp, self._qdp, self._vp)
         u = self.u
         np.dot(md.P_id, tau, out=u)
