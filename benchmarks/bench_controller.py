@@ -8,7 +8,9 @@ Graph: the shipped physical-profile gaits (gaits/slow.json, gaits/fast.json) and
 stand-still waypoint, N = 100, exact cost (as in tests/test_controller.py).
 
 * ``update``: per-call wall time (perf_counter_ns around each call) within one edge, on states
-  of a recorded run (ZOH 1 kHz); median and p99 [µs]; plus the cost of an edge change.
+  of a recorded run (ZOH 1 kHz); median and p99 [µs]; plus the cost of an edge change (the
+  call that starts the next edge, on a fresh controller).  The garbage collector is off while
+  the clock runs (as in :mod:`timeit`, and as a real-time loop would run it).
 * ``tracking``: waypoint errors in continuous simulation (rtol = atol = 1e-12, breakpoints at
   the waypoint times) and at 1 kHz ZOH (max |x − x_node| at the touchdowns, physical profile).
 * ``mass_error``: torso mass +10 % in the simulated robot only (paper and physical profile):
@@ -19,6 +21,7 @@ stand-still waypoint, N = 100, exact cost (as in tests/test_controller.py).
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import platform
@@ -85,10 +88,13 @@ def bench_update(graph, biped, law, calls):
     dt = np.empty(calls)
     pc = time.perf_counter_ns
     upd = ctl.update
+    gc.collect()
+    gc.disable()
     for i in range(calls):
         t0 = pc()
         upd(ts[i], xs[i])
         dt[i] = pc() - t0
+    gc.enable()
     us = dt / 1e3
     # edge change (advance to the next edge): fresh controllers
     # (the state at the next waypoint is looked up before the clock starts)
@@ -99,9 +105,11 @@ def bench_update(graph, biped, law, calls):
         c.reset(xa, "L")
         c.update(0.0, xa)
         h = float(graph.edges.h[c.edge])
+        gc.disable()
         t0 = pc()
         c.update(h, xb)
         chg.append((pc() - t0) / 1e3)
+        gc.enable()
     return {
         "calls": calls,
         "median_us": float(np.median(us)),

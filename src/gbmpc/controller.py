@@ -370,7 +370,6 @@ class GraphController:
         self._dst_of = E.dst.tolist()
         self._h_of = E.h.tolist()
         self._imp_of = E.is_impact.tolist()
-        self._state_of = list(graph.states)  # row views
         imp = E.is_impact
         self._post_of = {int(s): int(d) for s, d in zip(E.src[imp], E.dst[imp], strict=True)}
         # law and buffers
@@ -402,7 +401,8 @@ class GraphController:
         self._v = np.zeros(5)
         self._tv = np.ones(2)  # (1, τ): v* = (1, τ) C
         self._fitter = CubicFitter()
-        self._fast = law in ("paper", "reanchor")  # reference in Pinocchio coordinates
+        self._fast = law in ("paper", "reanchor")
+        self._reanchoring = law in _REANCHOR_LAWS  # reference in Pinocchio coordinates
         self._vpin = self._dyn.v_pin
         self._id_pin = self._dyn.inverse_dynamics_pin
         self._segs: list[_Segment] = []
@@ -672,7 +672,7 @@ class GraphController:
         return seg
 
     def _t_next(self, t: float, t1: float) -> float:
-        if self.law not in _REANCHOR_LAWS:
+        if not self._reanchoring:
             return t1
         tn = t + self.reanchor_period
         return tn if tn <= t1 - self.reanchor_min else t1
@@ -704,7 +704,7 @@ class GraphController:
                 t, x, node, f"{event}: edge to {dst} not valid from the measured state"
             ):
                 return
-        K = self._fit(x, self._state_of[dst], t1 - t)
+        K = self._fit(x, self._X[dst], t1 - t)
         self._push(
             _Segment(
                 t,
@@ -750,7 +750,7 @@ class GraphController:
             )
             return False
         t1 = t + plan.h
-        K = self._fit(x, self._state_of[plan.node], plan.h)
+        K = self._fit(x, self._X[plan.node], plan.h)
         self._push(
             _Segment(
                 t, t1, self._t_next(t, t1), K, x, mode, -1, node, plan.node, "replan", self._dyn
@@ -791,7 +791,7 @@ class GraphController:
                         seg.t_next = self._t_next(t, seg.t1)
                         self._reanchor_skips += 1
                         continue
-                K = self._fit(x, self._state_of[seg.dst], seg.t1 - t)
+                K = self._fit(x, self._X[seg.dst], seg.t1 - t)
                 self._push(
                     _Segment(
                         t,
@@ -834,7 +834,7 @@ class GraphController:
         the simulator's own call at that time (after a step, a push or a touchdown) carries the
         accepted state.
         """
-        K = self._fit(x, self._state_of[seg.dst], seg.t1 - seg.t0)
+        K = self._fit(x, self._X[seg.dst], seg.t1 - seg.t0)
         seg.set(K, x, self._dyn)
 
     def _segment_at(self, t: float) -> _Segment:
