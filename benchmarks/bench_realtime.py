@@ -44,6 +44,8 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from gbmpc.controller import LAWS
+
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results"
 
@@ -80,7 +82,8 @@ class Driver:
     def _marker(self) -> int:
         if self.kind == "nmpc":
             return len(self.ctl.solves)
-        return len(self.ctl.log)
+        # a log entry, or a measured-state check / re-plan of law "mpc" (decision_times)
+        return len(self.ctl.log) + len(getattr(self.ctl, "decision_times", ()))
 
     def _request(self, t, name) -> None:
         self.ctl.set_motion(name)
@@ -324,9 +327,9 @@ def main(argv=None) -> int:
     ap.add_argument("--profile", default="physical")
     ap.add_argument(
         "--law",
-        default="reanchor",
-        choices=("paper", "reanchor", "pd"),
-        help="GraphController / online-DP feedback law (the 1-kHz run walks with 'reanchor')",
+        default="mpc",
+        choices=LAWS,
+        help="GraphController / online-DP feedback law (default: the headline law 'mpc')",
     )
     ap.add_argument("--intervals", type=int, default=None, help="NMPC intervals per step")
     ap.add_argument("--period", type=float, default=None, help="NMPC re-solve period [s]")
@@ -459,7 +462,8 @@ def main(argv=None) -> int:
     notes.append(
         "NMPC control update = one warm-started IPOPT solve (made every `period` s; the plan is "
         "played back in between); GraphController control update = one call at 1 kHz (cubic + "
-        "RNEA; a decision = table look-up + new cubic)."
+        "RNEA, law 'qp'/'mpc' with the contact QP when a limit is hit; a decision = table "
+        "look-up + new cubic, law 'mpc' also the measured-state checks and re-plans)."
     )
     args.out.mkdir(parents=True, exist_ok=True)
     stem = "realtime_mujoco" if args.plant == "mujoco" else "realtime"

@@ -195,6 +195,23 @@ def test_ground_reaction_batch_matches_single():
             assert G["cop"][i] == pytest.approx(g.cop, abs=1e-9)
 
 
+def test_unvalidated_stance_batch_matches_pinocchio_per_state():
+    """The planner's stance_batch (generated kernel, mirror for R) against Pinocchio's RNEA
+    and centre-of-mass acceleration, one state at a time."""
+    rng = np.random.default_rng(17)
+    q, qd, qdd = (rng.normal(size=(7, 5)) for _ in range(3))
+    for mode in "LR":
+        u, acc = BIPED.stance_batch(q, qd, qdd, mode)
+        for i in range(7):
+            np.testing.assert_allclose(
+                u[i], BIPED.inverse_dynamics(q[i], qd[i], qdd[i], mode), rtol=0, atol=1e-9
+            )
+            g = BIPED.ground_reaction(q[i], qd[i], qdd[i], mode)
+            np.testing.assert_allclose(
+                BIPED.total_mass * (acc[i] + [0.0, BIPED.params.gravity]), g.force, atol=1e-9
+            )
+
+
 def test_ground_reaction_is_total_momentum_rate():
     """F = m a_com - m g with a_com by finite differences of the world CoM."""
     rng = np.random.default_rng(8)

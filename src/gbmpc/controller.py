@@ -405,6 +405,7 @@ class GraphController:
         self._reanchoring = law in _REANCHOR_LAWS  # reference in Pinocchio coordinates
         self._vpin = self._dyn.v_pin
         self._id_pin = self._dyn.inverse_dynamics_pin
+        self._input_pin = self._cqp.input_pin if self._cqp is not None else None
         self._segs: list[_Segment] = []
         self._starts: list[float] = []
         self._node = -1
@@ -877,11 +878,9 @@ class GraphController:
         if self._fast:  # T v* = (1, τ) C T' in the segment's Pinocchio coordinates
             np.dot(tv, seg.Cp, out=self._vpin)
             return self._id_pin(seg.mode, x)
-        self._x[:] = x
-        v = self._v
-        if self.law != "pd":
-            np.dot(tv, seg.C, out=v)  # v* = C0 + C1 τ
-            u = self._track(seg.mode, self._q, self._qd, v)
+        if self._cqp is not None:  # laws qp, mpc: the same, through the contact QP
+            np.dot(tv, seg.Cp, out=self._vpin)
+            u = self._input_pin(seg.mode, x)
             if (
                 self._planner is not None
                 and self._cqp.active
@@ -890,11 +889,14 @@ class GraphController:
                 and not seg.late
             ):
                 self._tick += 1
+                self._x[:] = x
                 if self._replan(t, self._x, seg.src, "contact limit active"):
-                    seg = self._segs[-1]
-                    v[:] = seg.C[0]
-                    u = self._track(seg.mode, self._q, self._qd, v)
+                    seg = self._segs[-1]  # starts now: v* = C0
+                    self._vpin[:] = seg.Cp[0]
+                    u = self._input_pin(seg.mode, x)
             return u
+        self._x[:] = x  # law pd
+        v = self._v
         P = self._P
         P[0, 1] = tau
         P[0, 2] = tau * tau

@@ -36,7 +36,7 @@ import numpy as np
 
 from gbmpc.graph import Graph, Subgraph
 from gbmpc.model import Biped
-from gbmpc.transition import hermite_coefficients, mode_invariance_ok
+from gbmpc.transition import mode_invariance_ok
 
 __all__ = ["PlannerOptions", "Plan", "MeasuredStatePlanner"]
 
@@ -153,6 +153,8 @@ class MeasuredStatePlanner:
         self._g = p.gravity
         self._a = p.ankle_height
         self._ankle = {md: int(biped.stance_model(md).u_index[4]) for md in ("L", "R")}
+        pl = biped.ankle_positions(graph.states[:, :5])  # (left, right), each (n_nodes, 2)
+        self._ankle_x = (pl[0][:, 0].copy(), pl[1][:, 0].copy())
         self.calls = 0
 
     def candidates(self, sub: Subgraph, mode: str) -> np.ndarray:
@@ -165,6 +167,9 @@ class MeasuredStatePlanner:
     def evaluate(self, x, mode: str, sub: Subgraph, nodes, h) -> tuple[np.ndarray, np.ndarray]:
         """Cost J (k,) and contact violation (k,) of the cubics from ``x`` to ``nodes`` in ``h``.
 
+        ``x`` (10,) float, ``nodes`` (k,) graph nodes and ``h`` (k,) > 0 are not validated (the
+        controller's run-time call).
+
         The violation is the largest excess over the samples of ``N_min − N``,
         ``|F_x| − μ N`` and the CoP rows (moments over the admissible foot length) [N],
         divided by the robot's weight; 0 means contact-valid.
@@ -174,18 +179,21 @@ class MeasuredStatePlanner:
         h = np.asarray(h, dtype=float)
         k = nodes.size
         x1 = g.states[nodes]
-        x0 = np.broadcast_to(x, (k, 10))
-        A = hermite_coefficients(x0, x1, h)  # (k, 4, 5)
-        t = 0.5 * h[:, None] * (self._xi[None, :] + 1.0)  # (k, n)
+        # the cubic of eq. (10) from x to every x1 (the Hermite form, inputs already checked)
+        hh = h[:, None]
+        dq = x1[:, :5] - x[:5]
+        qd0, qd1 = x[5:], x1[:, 5:]
+        a0, a1 = x[None, None, :5], qd0[None, None, :]
+        a2 = ((3.0 * dq - hh * (2.0 * qd0 + qd1)) / (hh * hh))[:, None, :]
+        a3 = ((-2.0 * dq + hh * (qd0 + qd1)) / (hh * hh * hh))[:, None, :]
+        t = 0.5 * hh * (self._xi[None, :] + 1.0)  # (k, n)
         tt = t[..., None]
-        a0, a1, a2, a3 = (A[:, i, None, :] for i in range(4))
         q = a0 + tt * (a1 + tt * (a2 + tt * a3))
         qd = a1 + tt * (2.0 * a2 + 3.0 * tt * a3)
         v = 2.0 * a2 + 6.0 * tt * a3
         n = t.shape[1]
         Q, QD, V = (z.reshape(-1, 5) for z in (q, qd, v))
-        u = b.inverse_dynamics_batch(Q, QD, V, mode)
-        acc = b.com_acceleration_batch(Q, QD, V, mode)
+        u, acc = b.stance_batch(Q, QD, V, mode)
         fx = self._mass * acc[:, 0]
         fn = self._mass * (acc[:, 1] + self._g)
         ma = u[:, self._ankle[mode]] + self._a * fx
@@ -203,9 +211,8 @@ class MeasuredStatePlanner:
         )
         violation = viol.reshape(k, n).max(axis=1) / (self._mass * self._g)
         effort = 0.5 * h * ((u * u).sum(axis=1).reshape(k, n) @ self._w)
-        pl = b.ankle_positions(np.vstack([x[None, :5], x1[:, :5]]))
-        st = pl[0] if mode == "L" else pl[1]
-        progress = st[0, 0] - st[1:, 0]
+        side = 0 if mode == "L" else 1  # the stance ankle's horizontal position, now and at j
+        progress = b.ankle_positions(x[:5])[side][0] - self._ankle_x[side][nodes]
         J = effort - sub.gamma * progress + sub.cost_to_go[nodes]
         return J, violation
 
@@ -235,8 +242,11 @@ class MeasuredStatePlanner:
         """
         valid = np.flatnonzero(viol == 0.0)
         order = valid[np.argsort(J[valid], kind="stable")]
-        for start in range(0, order.size, 4):  # certify in small batches, cheapest first
-            idx = order[start : start + 4]
+        # certify the cheapest alone (it usually passes), then all the others in one batch
+        # (the certificate's cost is nearly independent of the batch size at these sizes)
+        for idx in (order[:1], order[1:]):
+            if idx.size == 0:
+                break
             inv = self.invariant(x, mode, nodes[idx], h[idx])
             if np.any(inv):
                 return int(idx[np.argmax(inv)]), True

@@ -96,6 +96,7 @@ class Biped:
         if not isinstance(self.params, BipedParams):
             raise ValueError(f"params must be a BipedParams, got {type(self.params).__name__}")
         self._modes = {m: self._build_stance(m) for m in MODES}
+        self._param_vector = None  # kernels.param_vector(params), on first use
         self._float = self._build_floating()
         self.total_mass = self.params.total_mass
         # per mode: (swing-ankle joint, its offset, hip, knee_l, knee_r) for stance_heights
@@ -583,6 +584,28 @@ class Biped:
         u = np.zeros(gen.shape[:-1] + (6,))
         u[:, mm.u_index] = gen @ mm.Binv.T
         return u
+
+    def stance_batch(self, q, qd, v, mode: str) -> tuple[np.ndarray, np.ndarray]:
+        """u (k, 6) of eq. (5) and the CoM acceleration (k, 2) for many states, unvalidated.
+
+        The same quantities as :meth:`inverse_dynamics_batch` and
+        :meth:`com_acceleration_batch` for float (k, 5) arrays and ``mode`` "L" or "R",
+        without the input checks (the measured-state planner calls it at run time).
+        """
+        pv = self._param_vector
+        if pv is None:
+            pv = self._param_vector = kernels.param_vector(self.params)
+        if mode == "L":
+            M, h = kernels.stance_terms_L(pv, q, qd)
+            gen = np.einsum("kij,kj->ki", M, v) + h
+        else:
+            idx = list(MIRROR_INDEX)
+            M, h = kernels.stance_terms_L(pv, q[:, idx], qd[:, idx])
+            gen = (np.einsum("kij,kj->ki", M, v[:, idx]) + h)[:, idx]
+        mm = self._mm(mode)
+        u = np.zeros((gen.shape[0], 6))
+        u[:, mm.u_index] = gen @ mm.Binv.T
+        return u, kinematics.com_acceleration(self.params, q, qd, v, mode)
 
     def com_acceleration_batch(self, q, qd, qdd, mode) -> np.ndarray:
         """World acceleration of the centre of mass [m/s^2] with the stance foot fixed, (k, 2)."""

@@ -99,6 +99,14 @@ def bias_L(params, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     return _gen.bias_L(q, qd, param_vector(_params(params)))
 
 
+def stance_terms_L(pv: tuple[float, ...], q: np.ndarray, qd: np.ndarray):
+    """(M_L (k, 5, 5), h_L (k, 5)) for float (k, 5) arrays, not validated (planner hot path).
+
+    ``pv`` is :func:`param_vector` of the robot (computed once by the caller).
+    """
+    return _gen.mass_matrix_L(q, pv), _gen.bias_L(q, qd, pv)
+
+
 def mass_matrix_L_reference(biped, q: np.ndarray) -> np.ndarray:
     """M_L(q) by a loop over Pinocchio: (k, 5) -> (k, 5, 5)."""
     return np.stack([biped.mass_matrix(qi, "L") for qi in _as_batch(q, "q")])

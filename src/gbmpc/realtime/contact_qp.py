@@ -152,10 +152,18 @@ class ContactQP:
 
     def input(self, mode: str, q, qd, v) -> np.ndarray:
         """u (6,) [N m]: inverse dynamics of v, or of the nearest admissible acceleration."""
+        return self._limit(mode, self.dyn.inverse_dynamics(mode, q, qd, v, wrench=True))
+
+    def input_pin(self, mode: str, x: np.ndarray) -> np.ndarray:
+        """:meth:`input` for the state ``x`` (10,) and the acceleration already in
+        ``dyn.v_pin`` (Pinocchio coordinates, :meth:`StanceDynamics.inverse_dynamics_pin`)."""
+        return self._limit(mode, self.dyn.inverse_dynamics_pin(mode, x, wrench=True))
+
+    def _limit(self, mode: str, u: np.ndarray) -> np.ndarray:
+        """u itself if its wrench is admissible, else the input of the QP's acceleration."""
         dyn = self.dyn
         counts = self.counts
         counts[0] += 1
-        u = dyn.inverse_dynamics(mode, q, qd, v, wrench=True)
         fx, n, ma = dyn.wrench
         mu, toe, heel = self._mu, self._toe, self._heel
         if n >= self._nmin and abs(fx) <= mu * n and toe * n + ma >= 0.0 and -ma - heel * n >= 0.0:
@@ -164,7 +172,7 @@ class ContactQP:
         self.active = True
         counts[1] += 1
         fx, n, ma = float(fx), float(n), float(ma)  # wrench_map reuses no buffer of these
-        G = dyn.wrench_map(mode, q)
+        G = dyn.wrench_map(mode)  # at the configuration of this inverse dynamics
         A, b = self._A, self._b
         # rows: -N <= N0 - Nmin ; F_x - mu N <= -(F0 - mu N0) ; -F_x - mu N <= F0 + mu N0 ;
         #       -m_a - toe N <= m0 + toe N0 ; m_a + heel N <= -(m0 + heel N0)

@@ -98,16 +98,16 @@ class StanceDynamics:
         self._load(md, q, qd, v)
         return self._solve(md, wrench)
 
-    def inverse_dynamics_pin(self, mode: str, x: np.ndarray) -> np.ndarray:
+    def inverse_dynamics_pin(self, mode: str, x: np.ndarray, wrench: bool = False) -> np.ndarray:
         """u (6,) [N m] for the state ``x`` (10,) and the acceleration in :attr:`v_pin`.
 
         The same inverse dynamics as :meth:`inverse_dynamics` with ``v`` given as ``T v``
         (Pinocchio coordinates of ``mode``, see :meth:`to_pin`): the per-tick path of the
-        laws whose reference is stored in those coordinates.
+        controller, whose reference is stored in those coordinates.
         """
         md = self._m[mode]
         np.dot(md.T2, x, out=self._xp)
-        return self._solve(md, False)
+        return self._solve(md, wrench)
 
     def to_pin(self, mode: str, rows: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Rows of accelerations (k, 5) in Pinocchio coordinates (``rows Tᵀ``) into ``out``."""
@@ -126,13 +126,15 @@ class StanceDynamics:
             w[2] = u[md.ankle] + self.ankle_height * w[0]
         return u
 
-    def wrench_map(self, mode: str, q) -> np.ndarray:
+    def wrench_map(self, mode: str, q=None) -> np.ndarray:
         """Rows G (3, 5) with d(F_x, N, m_a) = G δ for a change δ of the acceleration.
 
-        Uses the configuration of the last call (``q``); costs one CRBA and one CoM Jacobian.
+        At the configuration ``q`` (default: that of the last inverse dynamics); costs one
+        CRBA and one CoM Jacobian.
         """
         md = self._m[mode]
-        np.dot(md.T, q, out=self._qp)
+        if q is not None:
+            np.dot(md.T, q, out=self._qp)
         Mu = pin.crba(md.model, md.data, self._qp)  # upper triangle filled
         M = self._M
         np.copyto(M, Mu)
