@@ -82,23 +82,28 @@ def _curvature_bounds(biped, Phi, a, b):
 def _bounds(Pc, a, b, lengths):
     """:func:`_curvature_bounds` from rows ``Pc`` (12, n): row 4 (i - 1) + l is t^i of link l.
 
-    One pass per link over contiguous (n,) arrays; a, b (n,).
+    The four links at once (a leading axis of length 4), summed link by link in order; a, b
+    (n,).
     """
-    L2 = L3 = None
-    for lk in range(4):
-        c1, c2, c3 = Pc[lk], Pc[4 + lk], Pc[8 + lk]
-        p1, p2 = 2.0 * c2, 3.0 * c3  # phi' = c1 + p1 t + p2 t^2
-        d1 = np.maximum(np.abs(c1 + a * (p1 + a * p2)), np.abs(c1 + b * (p1 + b * p2)))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tv = np.where(p2 != 0.0, -p1 / (2.0 * p2), a)
-        tv = np.clip(tv, a, b)
-        d1 = np.maximum(d1, np.abs(c1 + tv * (p1 + tv * p2)))
-        s3 = 6.0 * c3
-        d2 = np.maximum(np.abs(p1 + s3 * a), np.abs(p1 + s3 * b))
-        t2 = lengths[lk] * (d1**2 + d2)
-        t3 = lengths[lk] * (d1**3 + 3.0 * d1 * d2 + np.abs(s3))
-        L2 = t2 if L2 is None else L2 + t2
-        L3 = t3 if L3 is None else L3 + t3
+    C = np.asarray(Pc).reshape(3, 4, -1)
+    c1, c2, c3 = C[0], C[1], C[2]
+    lk = np.asarray(lengths, dtype=float)[:, None]
+    p1, p2 = 2.0 * c2, 3.0 * c3  # phi' = c1 + p1 t + p2 t^2
+    d1 = np.maximum(np.abs(c1 + a * (p1 + a * p2)), np.abs(c1 + b * (p1 + b * p2)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tv = np.where(p2 != 0.0, -p1 / (2.0 * p2), a)
+    tv = np.clip(tv, a, b)
+    d1 = np.maximum(d1, np.abs(c1 + tv * (p1 + tv * p2)))
+    s3 = 6.0 * c3
+    d2 = np.maximum(np.abs(p1 + s3 * a), np.abs(p1 + s3 * b))
+    t2 = lk * (d1**2 + d2)
+    t3 = lk * (d1**3 + 3.0 * d1 * d2 + np.abs(s3))
+    L2 = t2[0] + t2[1]
+    L2 += t2[2]
+    L2 += t2[3]
+    L3 = t3[0] + t3[1]
+    L3 += t3[2]
+    L3 += t3[3]
     return L2, L3
 
 
@@ -341,34 +346,48 @@ def _heights(cf, sgn, kappa, t, order):
     link l) broadcastable against t; ``sgn`` is +1 (mode L) / -1 (mode R), broadcastable too.
     ``g = sgn sum_l kappa_l (-cos phi_l)`` with the signed link lengths ``kappa``
     ``kappa`` (4,) (the swing leg positive); one cos (and sin) per link and time.
+
+    The four links are evaluated at once (a leading axis of length 4) and summed link by link
+    in order 0..3, the same operations per element as a loop over the links.
     """
-    g = g1 = g2 = None
-    for lk, kap in enumerate(kappa):
-        a0, a1, a2, a3 = cf[lk], cf[4 + lk], cf[8 + lk], cf[12 + lk]
-        phi = a3 * t
-        phi += a2
-        phi *= t
-        phi += a1
-        phi *= t
-        phi += a0
-        cs = np.cos(phi)
-        g = cs * -kap if g is None else g - kap * cs
-        if order >= 1:
-            d = (3.0 * a3) * t
-            d += 2.0 * a2
-            d *= t
-            d += a1
-            sn = np.sin(phi)
-            term = sn * d
-            g1 = term * kap if g1 is None else g1 + kap * term
-            if order >= 2:
-                dd = (6.0 * a3) * t
-                dd += 2.0 * a2
-                dd *= sn
-                d *= d
-                d *= cs
-                d += dd
-                g2 = d * kap if g2 is None else g2 + kap * d
+    C = np.asarray(cf).reshape((4, 4) + np.shape(cf)[1:])  # (coefficient, link, ...)
+    t = np.asarray(t)[None]
+    a0, a1, a2, a3 = C[0], C[1], C[2], C[3]
+    kap = np.asarray(kappa, dtype=float).reshape((4,) + (1,) * (max(a0.ndim, t.ndim) - 1))
+    phi = a3 * t
+    phi += a2
+    phi *= t
+    phi += a1
+    phi *= t
+    phi += a0
+    cs = np.cos(phi)
+    terms = cs * -kap
+    g = terms[0] + terms[1]
+    g += terms[2]
+    g += terms[3]
+    g1 = g2 = None
+    if order >= 1:
+        d = (3.0 * a3) * t
+        d += 2.0 * a2
+        d *= t
+        d += a1
+        sn = np.sin(phi)
+        term = sn * d
+        term *= kap
+        g1 = term[0] + term[1]
+        g1 += term[2]
+        g1 += term[3]
+        if order >= 2:
+            dd = (6.0 * a3) * t
+            dd += 2.0 * a2
+            dd *= sn
+            d *= d
+            d *= cs
+            d += dd
+            d *= kap
+            g2 = d[0] + d[1]
+            g2 += d[2]
+            g2 += d[3]
     return (
         g * sgn,
         None if g1 is None else g1 * sgn,
