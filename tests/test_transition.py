@@ -420,6 +420,28 @@ def narrow_dip_edge():
     return np.concatenate([q0, qd]), np.concatenate([q1, qd]), 1.0
 
 
+def test_verdict_only_certificates_agree_with_brute_force_and_mirror():
+    """mode_invariance_ok and its unchecked run-time form against dense sampling (mode L),
+    and mode R on the mirrored edges gives the same verdicts (the robot is symmetric)."""
+    from gbmpc.model import mirror
+    from gbmpc.transition import mode_invariance_ok, mode_invariance_ok_unchecked
+
+    rng = np.random.default_rng(12)
+    b = biped()
+    x0, x1, h, pre = make_invariance_edges(rng)
+    ok_ref, margin = brute_force(b, x0, x1, h, pre)
+    clear = np.abs(margin) > 1e-9
+    assert clear.sum() >= 0.9 * clear.size
+    for samples in (8, 16):
+        ok = mode_invariance_ok(b, x0, x1, h, "L", pre_impact_end=pre, samples=samples)
+        fast = mode_invariance_ok_unchecked(b, x0, x1, h, "L", pre, samples=samples)
+        np.testing.assert_array_equal(ok[clear], ok_ref[clear])
+        np.testing.assert_array_equal(fast[clear], ok_ref[clear])
+        fast_r = mode_invariance_ok_unchecked(b, mirror(x0), mirror(x1), h, "R", pre, samples)
+        np.testing.assert_array_equal(fast_r[clear], ok_ref[clear])
+    assert ok_ref[clear].any() and (~ok_ref[clear]).any()
+
+
 def test_mode_invariance_catches_a_dip_between_the_samples():
     b = biped()
     x0, x1, h = narrow_dip_edge()

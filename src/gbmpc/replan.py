@@ -36,7 +36,7 @@ import numpy as np
 
 from gbmpc.graph import Graph, Subgraph
 from gbmpc.model import Biped
-from gbmpc.transition import mode_invariance_ok
+from gbmpc.transition import mode_invariance_ok_unchecked
 
 __all__ = ["PlannerOptions", "Plan", "MeasuredStatePlanner"]
 
@@ -155,6 +155,7 @@ class MeasuredStatePlanner:
         self._ankle = {md: int(biped.stance_model(md).u_index[4]) for md in ("L", "R")}
         pl = biped.ankle_positions(graph.states[:, :5])  # (left, right), each (n_nodes, 2)
         self._ankle_x = (pl[0][:, 0].copy(), pl[1][:, 0].copy())
+        self._pre = graph.kinds == "pre_impact"
         self.calls = 0
 
     def candidates(self, sub: Subgraph, mode: str) -> np.ndarray:
@@ -217,19 +218,17 @@ class MeasuredStatePlanner:
         return J, violation
 
     def invariant(self, x, mode: str, nodes, h) -> np.ndarray:
-        """Certified mode invariance (k,) bool of the cubics from ``x`` to ``nodes`` in ``h``."""
+        """Certified mode invariance (k,) bool of the cubics from ``x`` to ``nodes`` in ``h``.
+
+        Inputs as in :meth:`evaluate` (not validated).
+        """
         g = self.graph
         nodes = np.asarray(nodes, dtype=int)
+        h = np.asarray(h, dtype=float)
         x0 = np.broadcast_to(x, (nodes.size, 10))
-        pre = g.kinds[nodes] == "pre_impact"
-        return mode_invariance_ok(
-            self.biped,
-            x0,
-            g.states[nodes],
-            np.asarray(h, float),
-            mode,
-            pre_impact_end=pre,
-            samples=8,
+        pre = self._pre[nodes]
+        return mode_invariance_ok_unchecked(
+            self.biped, x0, g.states[nodes], h, mode, pre, samples=8
         )
 
     def _best(self, x, mode, nodes, h, J, viol) -> tuple[int, bool]:

@@ -57,6 +57,7 @@ from gbmpc.transition.invariance import (
     ModeInvariance,
     mode_invariance,
     mode_invariance_ok,
+    mode_invariance_ok_unchecked,
     swing_height_derivatives,
 )
 
@@ -68,6 +69,7 @@ __all__ = [
     "ModeInvariance",
     "mode_invariance",
     "mode_invariance_ok",
+    "mode_invariance_ok_unchecked",
     "swing_height_derivatives",
     "realtime_input",
     "check_weight",

@@ -11,7 +11,13 @@ from gbmpc.model.kinematics import LINK_MAP, link_lengths
 from gbmpc.transition.edges import _mode_groups, as_edges
 from gbmpc.transition.hermite import _coeffs, cubic
 
-__all__ = ["ModeInvariance", "mode_invariance", "mode_invariance_ok", "swing_height_derivatives"]
+__all__ = [
+    "ModeInvariance",
+    "mode_invariance",
+    "mode_invariance_ok",
+    "mode_invariance_ok_unchecked",
+    "swing_height_derivatives",
+]
 
 
 # Link angles as linear maps of q: phi_thigh_l, phi_shank_l, phi_thigh_r, phi_shank_r.
@@ -322,6 +328,29 @@ def mode_invariance_ok(
     pre = _check_invariance_args(pre_impact_end, k, samples, touch_tol, max_depth)
     A = _coeffs(x0, x1, h)
     return _invariance(biped, A, h, modes == "L", pre, samples, touch_tol, max_depth, False).ok
+
+
+def mode_invariance_ok_unchecked(
+    biped: Biped,
+    x0: np.ndarray,
+    x1: np.ndarray,
+    h: np.ndarray,
+    mode: str,
+    pre_impact_end: np.ndarray,
+    samples: int = 16,
+    touch_tol: float = 1e-9,
+    max_depth: int = 12,
+) -> np.ndarray:
+    """:func:`mode_invariance_ok` for inputs the caller has already checked (run-time path).
+
+    ``x0``, ``x1`` float (k, 10), ``h`` float (k,) > 0, ``mode`` "L" or "R" (one mode for the
+    batch), ``pre_impact_end`` bool (k,); nothing is validated or broadcast.  The same
+    certificate and verdicts as :func:`mode_invariance_ok`.
+    """
+    k = h.shape[0]
+    is_L = np.full(k, mode == "L")
+    A = _coeffs(x0, x1, h)
+    return _invariance(biped, A, h, is_L, pre_impact_end, samples, touch_tol, max_depth, False).ok
 
 
 # Reason codes of the mode-invariance rules (index = code, 0 = ok).
