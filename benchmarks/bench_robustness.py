@@ -147,6 +147,15 @@ def _write_atomic(path: Path, data: dict) -> None:
         raise
 
 
+def _rel(path) -> str:
+    """``path`` relative to the repository root when inside it (as recorded in the JSON)."""
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(ROOT))
+    except ValueError:
+        return str(p)
+
+
 def _document(out_path, args, cfg, laws, results, machine, started, t0, cpu_total) -> dict:
     data = {}
     if out_path.exists():
@@ -168,7 +177,12 @@ def _document(out_path, args, cfg, laws, results, machine, started, t0, cpu_tota
                 merged[k] = v
         laws_out[law] = merged
     wall = time.perf_counter() - t0
-    this_run = {"started_utc": started, "sections": list(args.sections), "laws": laws}
+    this_run = {
+        "started_utc": started,
+        "sections": list(args.sections),
+        "laws": laws,
+        "graph_config": _rel(args.config),
+    }
     this_run.update({"wall_time_s": wall, "cpu_time_s": cpu_total})
     before = entry.get("runs")
     if before is None and "wall_time_s" in entry:  # a file written without a run list
@@ -177,6 +191,7 @@ def _document(out_path, args, cfg, laws, results, machine, started, t0, cpu_tota
     plants[args.plant] = {
         "laws": laws_out,
         "config": asdict(cfg),
+        "graph_config": _rel(args.config),
         "quick": bool(args.quick),
         "headline_grid_law": entry.get("headline_grid_law", args.headline)
         if args.merge_laws

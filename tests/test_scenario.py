@@ -156,3 +156,35 @@ def test_scenario_survives_the_stated_disturbances(graph, law, disturbance):
     assert not tr.fell, (tr.failure, tr.failure_detail)
     assert tr.steps == 10
     assert all(ev.impulse[1] > 0 for ev in tr.events)
+
+
+@pytest.mark.slow
+def test_dense_graph_keeps_the_paper_run_and_catches_a_push_the_paper_graph_does_not(graph):
+    """configs/paper_dense.toml (the paper's graph plus the forward speed-family gaits): the
+    paper's run is the same (touchdowns to 1e-9 s, law mpc), and a 13 N s forward push at 70 %
+    of a slow step, which the paper graph's mpc does not survive (the trailing foot does not
+    lift at the next touchdown), is survived with the extra waypoints to land on."""
+    from gbmpc.analysis.plant import make_plant
+    from gbmpc.analysis.robustness import RobustnessConfig, law_factory, push_map
+    from gbmpc.replan import MeasuredStatePlanner
+
+    dense = build_graph(GraphSpec.from_toml(ROOT / "configs" / "paper_dense.toml"), BIPED)
+    assert dense.check().ok
+    assert set(graph.subgraphs) < set(dense.subgraphs)
+    n_paper = MeasuredStatePlanner(graph, BIPED).candidates(graph.subgraphs["slow"], "L").size
+    n_dense = MeasuredStatePlanner(dense, BIPED).candidates(dense.subgraphs["slow"], "L").size
+    assert n_dense >= 2 * n_paper
+    sc = PaperScenario(law="mpc", rate=1000.0)
+    a = run_paper_scenario(graph, sc, biped=BIPED).trajectory
+    b = run_paper_scenario(dense, sc, biped=BIPED).trajectory
+    assert not a.fell and not b.fell and a.steps == b.steps == 10
+    np.testing.assert_allclose([e.t for e in b.events], [e.t for e in a.events], atol=1e-9)
+    cfg = RobustnessConfig(gaits=("slow",), phases=(0.7,), grid_step=13.0, grid_cap=13.0)
+    plant = make_plant("sim", BIPED)
+    res = {
+        name: push_map(g, law_factory(g, BIPED, "mpc"), plant, cfg, 13.0)
+        for name, g in (("paper", graph), ("dense", dense))
+    }
+    assert res["paper"]["push"]["slow"]["70"]["fwd"] == 0.0
+    assert res["paper"]["push_trials"]["slow"]["70"]["fwd"][0][3] == "trailing foot does not lift"
+    assert res["dense"]["push"]["slow"]["70"]["fwd"] == 13.0
