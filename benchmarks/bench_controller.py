@@ -10,7 +10,10 @@ stand-still waypoint, N = 100, exact cost (as in tests/test_controller.py).
 * ``update``: per-call wall time (perf_counter_ns around each call) within one edge, on states
   of a recorded run (ZOH 1 kHz); median and p99 [µs]; plus the cost of an edge change (the
   call that starts the next edge, on a fresh controller).  The garbage collector is off while
-  the clock runs (as in :mod:`timeit`, and as a real-time loop would run it).
+  the clock runs (as in :mod:`timeit`, and as a real-time loop would run it).  ``warm``: the
+  same edge start in one long-lived controller, reset to the start node before each sample
+  (a running controller); the fresh-controller figure varies between runs on this machine
+  (bimodal, ~12 or ~17-22 µs, whatever the law or order).
 * ``tracking``: waypoint errors in continuous simulation (rtol = atol = 1e-12, breakpoints at
   the waypoint times) and at 1 kHz ZOH (max |x − x_node| at the touchdowns, physical profile).
 * ``mass_error``: torso mass +10 % in the simulated robot only (paper and physical profile):
@@ -68,6 +71,25 @@ def node(graph, name):
     return int(np.flatnonzero(graph.names == name)[0])
 
 
+def _edge_starts(controller, graph, xa, xb, n=200, warmup=20) -> list[float]:
+    """µs of the call that starts the edge after the first one, ``controller()`` each time."""
+    pc = time.perf_counter_ns
+    out = []
+    for k in range(n + warmup):
+        c = controller()
+        c.reset(xa, "L")
+        c.update(0.0, xa)
+        h = float(graph.edges.h[c.edge])
+        gc.disable()
+        t0 = pc()
+        c.update(h, xb)
+        dt = pc() - t0
+        gc.enable()
+        if k >= warmup:
+            out.append(dt / 1e3)
+    return out
+
+
 def bench_update(graph, biped, law, calls):
     a = node(graph, "slow.a")
     # states of a recorded run along the first edge
@@ -96,23 +118,18 @@ def bench_update(graph, biped, law, calls):
         dt[i] = pc() - t0
     gc.enable()
     us = dt / 1e3
-    # edge change (advance to the next edge): fresh controllers
-    # (the state at the next waypoint is looked up before the clock starts)
-    chg = []
+    # edge change (advance to the next edge) on fresh controllers, and the same edge start in
+    # one long-lived controller reset to the start node each time (what a running controller
+    # pays at a waypoint); the next waypoint's state is looked up before the clock starts
     xa, xb = graph.states[a], graph.states[node(graph, "slow.b")]
-    for _ in range(200):
-        c = GraphController(graph, biped, "slow", law)
-        c.reset(xa, "L")
-        c.update(0.0, xa)
-        h = float(graph.edges.h[c.edge])
-        gc.disable()
-        t0 = pc()
-        c.update(h, xb)
-        chg.append((pc() - t0) / 1e3)
-        gc.enable()
+    chg = _edge_starts(lambda: GraphController(graph, biped, "slow", law), graph, xa, xb)
+    one = GraphController(graph, biped, "slow", law)
+    warm = _edge_starts(lambda: one, graph, xa, xb)
     return {
         "calls": calls,
         "median_us": float(np.median(us)),
+        "edge_change_warm_median_us": float(np.median(warm)),
+        "edge_change_warm_p99_us": float(np.percentile(warm, 99)),
         "p99_us": float(np.percentile(us, 99)),
         "mean_us": float(us.mean()),
         "edge_change_median_us": float(np.median(chg)),
@@ -308,7 +325,8 @@ def main():
         u = r["update"]
         print(
             f"{law:9s} update median {u['median_us']:.1f} µs p99 {u['p99_us']:.1f} µs; "
-            f"edge change median {u['edge_change_median_us']:.1f} µs; "
+            f"edge change median {u['edge_change_median_us']:.1f} µs "
+            f"(warm {u['edge_change_warm_median_us']:.1f} µs); "
             f"pushed run: tick median {r['pushed_run']['tick_median_us']:.1f} µs p99 "
             f"{r['pushed_run']['tick_p99_us']:.1f} µs, "
             f"decisions {r['pushed_run']['decision_ticks']}; "
