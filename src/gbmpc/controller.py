@@ -207,7 +207,6 @@ class _Segment:
         "t_next",
         "K",
         "A",
-        "C",
         "Cp",
         "x0",
         "mode",
@@ -235,8 +234,8 @@ class _Segment:
         """Take the fit ``K`` (6, 5) of :class:`CubicFitter` and the anchor ``x0`` (10,)."""
         self.K = K
         self.A = K[:4]  # (4, 5): q* = A0 + A1 τ + A2 τ² + A3 τ³
-        self.C = K[4:]  # (2, 5): v* = C0 + C1 τ
-        dyn.to_pin(self.mode, self.C, self.Cp)  # the same rows in Pinocchio coordinates
+        # K[4:] (2, 5): v* = C0 + C1 τ, kept as the same rows in Pinocchio coordinates
+        dyn.to_pin(self.mode, K[4:], self.Cp)
         self.x0 = x0.copy()  # the anchor (measured state at t0)
 
 
@@ -378,7 +377,6 @@ class GraphController:
             raise ValueError(f"contact must be a ContactLimits, got {type(contact).__name__}")
         self.contact = contact if contact is not None else ContactLimits()
         self._cqp = ContactQP(self._dyn, self.contact) if law in _QP_LAWS else None
-        self._track = self._cqp.input if self._cqp is not None else self._dyn.inverse_dynamics
         self.replan_min = _positive(replan_min, "replan_min", allow_zero=True)
         self.reanchor_tolerance = _positive(reanchor_tolerance, "reanchor_tolerance", True)
         self.reanchor_skip_window = _positive(reanchor_skip_window, "reanchor_skip_window", True)
@@ -915,7 +913,7 @@ class GraphController:
         np.subtract(S[1], self._qd, out=e)
         np.multiply(self.kd, e, out=e)
         v += e
-        return self._track(seg.mode, self._q, self._qd, v)
+        return self._dyn.inverse_dynamics(seg.mode, self._q, self._qd, v)
 
     __call__ = update
 

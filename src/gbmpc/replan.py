@@ -36,7 +36,7 @@ import numpy as np
 
 from gbmpc.graph import Graph, Subgraph
 from gbmpc.model import Biped
-from gbmpc.transition import mode_invariance_ok_unchecked
+from gbmpc.transition import hermite_coefficients_unchecked, mode_invariance_ok_unchecked
 
 __all__ = ["PlannerOptions", "Plan", "MeasuredStatePlanner"]
 
@@ -180,14 +180,9 @@ class MeasuredStatePlanner:
         h = np.asarray(h, dtype=float)
         k = nodes.size
         x1 = g.states[nodes]
-        # the cubic of eq. (10) from x to every x1 (the Hermite form, inputs already checked)
-        hh = h[:, None]
-        dq = x1[:, :5] - x[:5]
-        qd0, qd1 = x[5:], x1[:, 5:]
-        a0, a1 = x[None, None, :5], qd0[None, None, :]
-        a2 = ((3.0 * dq - hh * (2.0 * qd0 + qd1)) / (hh * hh))[:, None, :]
-        a3 = ((-2.0 * dq + hh * (qd0 + qd1)) / (hh * hh * hh))[:, None, :]
-        t = 0.5 * hh * (self._xi[None, :] + 1.0)  # (k, n)
+        A = hermite_coefficients_unchecked(np.broadcast_to(x, (k, 10)), x1, h)  # (k, 4, 5)
+        a0, a1, a2, a3 = (A[:, i, None, :] for i in range(4))
+        t = 0.5 * h[:, None] * (self._xi[None, :] + 1.0)  # (k, n)
         tt = t[..., None]
         q = a0 + tt * (a1 + tt * (a2 + tt * a3))
         qd = a1 + tt * (2.0 * a2 + 3.0 * tt * a3)

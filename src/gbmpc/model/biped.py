@@ -577,8 +577,24 @@ class Biped:
         v = np.atleast_2d(check_vector(v, "v", 5, batch=True))
         if np.shape(np.atleast_2d(q)) != v.shape:
             raise ValueError(f"v must have the shape of q {np.shape(q)}, got {v.shape}")
-        M = self.mass_matrix_batch(q, mode)
-        h = self.bias_batch(q, qd, mode)
+        q = np.atleast_2d(check_vector(q, "q", 5, batch=True))
+        mode = check_mode(mode)
+        qd = np.atleast_2d(check_vector(qd, "qd", 5, batch=True))
+        if q.shape != qd.shape:
+            raise ValueError(f"q and qd must have the same shape, got {q.shape} and {qd.shape}")
+        return self._inverse_dynamics(q, qd, v, mode)
+
+    def _inverse_dynamics(self, q, qd, v, mode: str) -> np.ndarray:
+        """Eq. (5) on checked float (k, 5) arrays: M_I v + h_I (mode R by the mirror C) -> u."""
+        pv = self._param_vector
+        if pv is None:
+            pv = self._param_vector = kernels.param_vector(self.params)
+        if mode == "L":
+            M, h = kernels.stance_terms_L(pv, q, qd)
+        else:
+            idx = list(MIRROR_INDEX)
+            M, h = kernels.stance_terms_L(pv, q[:, idx], qd[:, idx])
+            M, h = M[:, idx][:, :, idx], h[:, idx]
         gen = np.einsum("kij,kj->ki", M, v) + h
         mm = self._mm(mode)
         u = np.zeros(gen.shape[:-1] + (6,))
@@ -592,20 +608,9 @@ class Biped:
         :meth:`com_acceleration_batch` for float (k, 5) arrays and ``mode`` "L" or "R",
         without the input checks (the measured-state planner calls it at run time).
         """
-        pv = self._param_vector
-        if pv is None:
-            pv = self._param_vector = kernels.param_vector(self.params)
-        if mode == "L":
-            M, h = kernels.stance_terms_L(pv, q, qd)
-            gen = np.einsum("kij,kj->ki", M, v) + h
-        else:
-            idx = list(MIRROR_INDEX)
-            M, h = kernels.stance_terms_L(pv, q[:, idx], qd[:, idx])
-            gen = (np.einsum("kij,kj->ki", M, v[:, idx]) + h)[:, idx]
-        mm = self._mm(mode)
-        u = np.zeros((gen.shape[0], 6))
-        u[:, mm.u_index] = gen @ mm.Binv.T
-        return u, kinematics.com_acceleration(self.params, q, qd, v, mode)
+        return self._inverse_dynamics(q, qd, v, mode), kinematics.com_acceleration(
+            self.params, q, qd, v, mode
+        )
 
     def com_acceleration_batch(self, q, qd, qdd, mode) -> np.ndarray:
         """World acceleration of the centre of mass [m/s^2] with the stance foot fixed, (k, 2)."""

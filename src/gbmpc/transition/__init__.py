@@ -51,7 +51,7 @@ from __future__ import annotations
 
 from gbmpc.transition.costs import exact_cost, midpoint_cost
 from gbmpc.transition.edges import H_MAX, H_MIN, STATE_MAX, as_edges, check_weight
-from gbmpc.transition.hermite import cubic, hermite_coefficients
+from gbmpc.transition.hermite import cubic, hermite_coefficients, hermite_coefficients_unchecked
 from gbmpc.transition.interwaypoint import realtime_input
 from gbmpc.transition.invariance import (
     ModeInvariance,
@@ -63,6 +63,7 @@ from gbmpc.transition.invariance import (
 
 __all__ = [
     "hermite_coefficients",
+    "hermite_coefficients_unchecked",
     "cubic",
     "midpoint_cost",
     "exact_cost",

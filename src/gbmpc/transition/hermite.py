@@ -6,7 +6,7 @@ import numpy as np
 
 from gbmpc.transition.edges import H_MAX, _out, as_edges
 
-__all__ = ["hermite_coefficients", "cubic"]
+__all__ = ["hermite_coefficients", "hermite_coefficients_unchecked", "cubic"]
 
 
 def _coeffs(x0, x1, h):
@@ -18,6 +18,14 @@ def _coeffs(x0, x1, h):
     a2 = (3.0 * dq - hh * (2.0 * qd0 + qd1)) / hh**2
     a3 = (-2.0 * dq + hh * (qd0 + qd1)) / hh**3
     return np.stack([q0, qd0, a2, a3], axis=1)
+
+
+def hermite_coefficients_unchecked(x0: np.ndarray, x1: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """:func:`hermite_coefficients` of float (k, 10), (k, 10), (k,) arrays, not validated.
+
+    For callers that checked their inputs (the controller's run-time planner): (k, 4, 5).
+    """
+    return _coeffs(x0, x1, h)
 
 
 def hermite_coefficients(x0, x1, h) -> np.ndarray:
