@@ -71,7 +71,11 @@ Feedback laws (``law=``, never replacing the paper's silently):
   edge is checked from the measured state (contact-valid and mode-invariant cubic); if it is
   not, and whenever the contact QP is active inside an edge (at most every ``replan_min``
   s), the next waypoint and its arrival time are re-chosen by ``cost(x → x_j, h) + V(j)``
-  over the graph's nodes and a time grid.  With no valid candidate the current plan is kept.
+  over the graph's nodes and a time grid.  With no valid candidate the current plan is kept;
+  if that happens within ``reanchor_skip_window`` of an interior waypoint (not a touchdown),
+  re-anchoring is skipped and the rest of the edge tracks the kept cubic with the PD of law
+  ``"pd"`` on top (``hold_feedback``), so the push's error is fed back rather than left to
+  grow under a feed-forward acceleration.
 
 The tracking (exact inverse dynamics or the contact QP) and the cubic are the real-time core
 (:mod:`gbmpc.realtime`: :class:`~gbmpc.realtime.dynamics.StanceDynamics` is the one
@@ -215,6 +219,7 @@ class _Segment:
         "dst",
         "kind",
         "late",
+        "hold",
     )
 
     def __init__(self, t0, t1, t_next, K, x0, mode, edge, src, dst, kind, dyn):
@@ -229,6 +234,7 @@ class _Segment:
         self.dst = int(dst)
         self.kind = kind  # "edge" or "reanchor"
         self.late = False  # past its planned arrival at a pre-impact node, no touchdown yet
+        self.hold = False  # law "mpc": re-anchoring skipped, PD on the kept cubic (hold_feedback)
 
     def set(self, K, x0, dyn: StanceDynamics) -> None:
         """Take the fit ``K`` (6, 5) of :class:`CubicFitter` and the anchor ``x0`` (10,)."""
@@ -278,7 +284,8 @@ class GraphController:
     reanchor_min : float
         No re-anchoring within this time [s] of the planned arrival.
     kp, kd : float or (5,) array
-        PD gains of ``law="pd"`` [1/s², 1/s] (default: ω = 20 rad/s, ζ = 1).
+        PD gains of ``law="pd"`` [1/s², 1/s] (default: ω = 20 rad/s, ζ = 1); also those of
+        ``hold_feedback``.
     qd_weight : float
         Weight [s] of the rate error in the reset / re-entry metric.
     reentry_weight : float
@@ -297,6 +304,14 @@ class GraphController:
         within ``reanchor_skip_window`` [s], the current cubic goes on instead.
     reanchor_skip_window : float
         See ``reanchor_tolerance``.
+    hold_feedback : bool
+        Law "mpc": where a re-anchor is skipped on an edge to an interior waypoint (not a
+        pre-impact one), track the kept cubic with ``v = v* + Kp (q* − q) + Kd (q̇* − q̇)``
+        through the contact QP for the rest of the edge (default True).  Without it the
+        measured error of a push late in an edge is not fed back until the next waypoint.
+        Not applied on the edge into a touchdown (measured: it made pushes in the last 10 %
+        of a step worse, the swing leg pulled back onto a landing the pushed robot cannot
+        make).
     policy : EdgePolicy, optional
         Source of the subgraph (default: the graph's offline table, :class:`TablePolicy`).
     schedule : sequence of (steps, motion), optional
@@ -325,6 +340,7 @@ class GraphController:
         replan_min: float = 0.01,
         reanchor_tolerance: float = 0.25,
         reanchor_skip_window: float = 0.12,
+        hold_feedback: bool = True,
         policy: EdgePolicy | None = None,
         schedule=(),
         x0=None,
@@ -380,6 +396,9 @@ class GraphController:
         self.replan_min = _positive(replan_min, "replan_min", allow_zero=True)
         self.reanchor_tolerance = _positive(reanchor_tolerance, "reanchor_tolerance", True)
         self.reanchor_skip_window = _positive(reanchor_skip_window, "reanchor_skip_window", True)
+        if not isinstance(hold_feedback, bool):
+            raise ValueError(f"hold_feedback must be True or False, got {hold_feedback!r}")
+        self.hold_feedback = hold_feedback
         self._planner = MeasuredStatePlanner(graph, biped, planner) if law == "mpc" else None
         self._t_replan = -math.inf
         if policy is None:
@@ -396,6 +415,7 @@ class GraphController:
         self._P[0, 0] = 1.0
         self._S = np.zeros((3, 5))  # q*, q̇*, v*
         self._e = np.zeros(5)
+        self._e2 = np.zeros(5)
         self._v = np.zeros(5)
         self._tv = np.ones(2)  # (1, τ): v* = (1, τ) C
         self._fitter = CubicFitter()
@@ -788,6 +808,7 @@ class GraphController:
                         continue
                     if seg.t1 - t < self.reanchor_skip_window:
                         seg.t_next = self._t_next(t, seg.t1)
+                        seg.hold = self.hold_feedback and self._kind_of[seg.dst] != "pre_impact"
                         self._reanchor_skips += 1
                         continue
                 K = self._fit(x, self._X[seg.dst], seg.t1 - t)
@@ -825,6 +846,25 @@ class GraphController:
                 )
                 return
             self._start_edge(node, t, x, seg.t1, "edge")
+
+    def _hold(self, seg: _Segment, tau: float, x: np.ndarray) -> None:
+        """Law "mpc", ``hold_feedback``: add ``T (Kp (q* − q) + Kd (q̇* − q̇))`` to ``v_pin``."""
+        P = self._P
+        P[0, 1] = tau
+        P[0, 2] = tau * tau
+        P[0, 3] = tau * tau * tau
+        P[1, 1] = 1.0
+        P[1, 2] = 2.0 * tau
+        P[1, 3] = 3.0 * tau * tau
+        S = self._S
+        np.dot(P[:2], seg.A, out=S[:2])
+        e, e2 = self._e, self._e2
+        np.subtract(S[0], x[:5], out=e)
+        np.multiply(self.kp, e, out=e)
+        np.subtract(S[1], x[5:], out=e2)
+        np.multiply(self.kd, e2, out=e2)
+        e += e2
+        self._vpin += self._dyn.to_pin(seg.mode, e, e2)
 
     def _reanchor_in_place(self, seg: _Segment, x: np.ndarray) -> None:
         """A later call at the newest segment's start time: take its (newer) state as anchor.
@@ -878,6 +918,8 @@ class GraphController:
             return self._id_pin(seg.mode, x)
         if self._cqp is not None:  # laws qp, mpc: the same, through the contact QP
             np.dot(tv, seg.Cp, out=self._vpin)
+            if seg.hold:
+                self._hold(seg, tau, x)
             u = self._input_pin(seg.mode, x)
             if (
                 self._planner is not None

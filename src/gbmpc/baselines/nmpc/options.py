@@ -55,7 +55,11 @@ class NMPCOptions:
         Weights of the penalty on (z - z_target)² and (ż - ż_target)² at the end of every
         phase (every scheduled touchdown: the gait's pre-impact waypoint c).
     clearance : float
-        Swing clearance [m]: height ≥ 4 s (1 - s) clearance at step fraction s.
+        Swing clearance [m]: the swing toe and heel at least this high above the stance sole
+        while the step fraction s is inside ``clearance_window``, above it elsewhere -- the
+        gaits' constraint (``gbmpc.constraints.Limits``).
+    clearance_window : (float, float)
+        Step fractions over which ``clearance`` applies.
     qd_max : float
         Joint rate bound [rad/s].
     t_rem_min : float
@@ -95,7 +99,8 @@ class NMPCOptions:
     w_q: float = 3e3
     w_qd: float = 30.0
     t_rem_min: float = 0.08
-    clearance: float = 0.02
+    clearance: float = DEFAULT_LIMITS.clearance
+    clearance_window: tuple[float, float] = DEFAULT_LIMITS.clearance_window
     qd_max: float = 20.0
     jit: bool = False
     jit_flags: str = "-O1"
@@ -117,6 +122,12 @@ class NMPCOptions:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        lo, hi = self.clearance_window
+        if not (0.0 <= lo <= hi <= 1.0):
+            raise ValueError(
+                f"clearance_window must be (lo, hi) with 0 <= lo <= hi <= 1, got "
+                f"{self.clearance_window!r}"
+            )
         if self.apply not in ("u", "id"):
             raise ValueError(f"apply must be 'u' or 'id', got {self.apply!r}")
         if self.solver not in ("ipopt", "fatrop"):

@@ -116,6 +116,14 @@ class NMPCProblem:
         toe, heel = p.foot_toe - opt.cop_margin, p.foot_heel - opt.cop_margin
         mu = opt.mu
 
+        lo_w, hi_w = opt.clearance_window
+
+        def clear(s):
+            # the gaits' swing clearance (``constraints.Limits``): toe and heel -- on the sole
+            # of a level foot, so at the ankle's height -- at least ``clearance`` above the
+            # stance sole over the window of the step, above it elsewhere; s is a parameter
+            return ca.if_else(ca.logic_and(s >= lo_w, s <= hi_w), opt.clearance, 0.0)
+
         # One collocation interval as an SX function (called N x phases times).
         sX0 = ca.SX.sym("X0", 10)
         sXc = ca.SX.sym("Xc", 10, d)
@@ -135,7 +143,7 @@ class NMPCProblem:
             gi += [
                 dq - sh * qdj,
                 sm.inv_dyn(qj, qdj, qdd) - sm.B @ sU,
-                a_r[1] - a_l[1] - 4.0 * opt.clearance * sj * (1.0 - sj),
+                a_r[1] - a_l[1] - clear(sj),
                 F[1] / weight,
                 (mu * F[1] - F[0]) / weight,
                 (mu * F[1] + F[0]) / weight,
@@ -279,7 +287,7 @@ class NMPCProblem:
             "phases": self.phases,
             "casadi": ca.__version__,
             "gbmpc": _gbmpc_version(),
-            "version": 6,
+            "version": 7,
         }
         return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
 
@@ -377,7 +385,7 @@ class NMPCProblem:
 
         ``z0`` initial state (stance coordinates), ``dt`` interval length of each phase,
         ``gamma``, ``target`` terminal state, ``s0`` step fraction at the start of each phase
-        (default 0: the swing clearance profile 4 s (1 - s) clearance starts at 0),
+        (default 0: the swing clearance window is a fraction of the step from its start),
         ``weights`` factor of each phase's end penalty (default 1).
         """
         wt = np.ones(self.phases) if weights is None else np.asarray(weights, float)
