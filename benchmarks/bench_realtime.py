@@ -131,6 +131,19 @@ def _stats(a_ns) -> dict:
     }
 
 
+def _cost_by_phase(tr, requests) -> list[dict]:
+    """∫uᵀu dt of each commanded phase (initial stand, then from each request to the next)."""
+    t, uu = tr.t, (tr.u * tr.u).sum(axis=1)
+    edges = [float(t[0])] + [float(r[0]) for r in requests] + [float(t[-1])]
+    names = ["stand"] + [r[1] for r in requests]
+    out = []
+    for a, b, name in zip(edges[:-1], edges[1:], names, strict=True):
+        m = (t >= a) & (t <= b)
+        c = float(np.trapezoid(uu[m], t[m])) if m.sum() > 1 else 0.0
+        out.append({"motion": name, "t0": a, "t1": b, "uRu": c, "per_s": c / max(b - a, 1e-9)})
+    return out
+
+
 def _work(tr) -> float:
     """∫ |mechanical power| dt [J] (hips and knees on their relative rates, stance ankle)."""
     qd = tr.x[:, 5:]
@@ -167,6 +180,8 @@ def run_one(name, kind, ctl, biped, x0, mode0, args, t_final) -> dict:
     cost = tr.cost()
     out = {
         "update_us": _stats(upd),
+        # the ticks that took no decision: the 1 kHz path proper (tracking, contact QP)
+        "tracking_update_us": _stats(upd[~drv.dec_flag[: drv.n]]),
         "decision_us": _stats(dec),
         "compute_per_s_ms": total / 1e6 / max(tr.duration, 1e-9),
         "wall_time_s": wall,
@@ -183,6 +198,7 @@ def run_one(name, kind, ctl, biped, x0, mode0, args, t_final) -> dict:
             "fail_time": tr.fail_time,
             "status": tr.status,
             "requests": drv.requests,
+            "cost_uRu_by_phase": _cost_by_phase(tr, drv.requests),
         },
     }
     if kind == "nmpc":
@@ -252,18 +268,21 @@ def fmt(v, nd=1):
 
 def markdown(res: dict) -> str:
     rows = [
-        "| controller | update median / p99 / max [µs] | control update median [µs] "
+        "| controller | update median / p99 / max [µs] | without a decision: median / p99 [µs] "
+        "| control update median [µs] "
         "| decision median / p99 / max [µs] | compute [ms per sim-s] | ∫uᵀu | distance [m] "
         "| cost/m | |work|/m [J/m] | steps | falls |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in res["controllers"].items():
         if "error" in r:
-            rows.append(f"| {name} | not run: {r['error']} |" + " |" * 9)
+            rows.append(f"| {name} | not run: {r['error']} |" + " |" * 10)
             continue
         u, d, c, cl = r["update_us"], r["decision_us"], r["control_update_us"], r["closed_loop"]
+        tk = r.get("tracking_update_us", {"median": None, "p99": None})
         rows.append(
             f"| {name} | {fmt(u['median'])} / {fmt(u['p99'])} / {fmt(u['max'])} "
+            f"| {fmt(tk['median'])} / {fmt(tk['p99'])} "
             f"| {fmt(c['median'])} | {fmt(d['median'])} / {fmt(d['p99'])} / {fmt(d['max'])} "
             f"| {fmt(r['compute_per_s_ms'])} | {fmt(cl['cost_uRu'], 0)} "
             f"| {fmt(cl['distance_m'], 2)} "
@@ -299,6 +318,17 @@ def markdown(res: dict) -> str:
             )
         head += [*done, ""]
     lines = [*head, *rows, ""]
+    split = [
+        f"- {name}: "
+        + ", ".join(
+            f"{ph['motion']} {fmt(ph['uRu'], 0)} ({fmt(ph['per_s'], 0)}/s)"
+            for ph in r["closed_loop"]["cost_uRu_by_phase"]
+        )
+        for name, r in res["controllers"].items()
+        if "error" not in r and "cost_uRu_by_phase" in r.get("closed_loop", {})
+    ]
+    if split:
+        lines += ["∫uᵀu by commanded phase (per simulated second):", "", *split, ""]
     if res.get("ratios"):
         lines.append("GraphController speed-up (baseline time / GraphController time):")
         lines.append("")

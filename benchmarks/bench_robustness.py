@@ -196,8 +196,9 @@ def _document(out_path, args, cfg, laws, results, machine, started, t0, cpu_tota
         "headline_grid_law": entry.get("headline_grid_law", args.headline)
         if args.merge_laws
         else args.headline,
-        "wall_time_s": sum(r["wall_time_s"] for r in runs),
-        "cpu_time_s": sum(r["cpu_time_s"] for r in runs),
+        # runs merged by hand may lack a time: the sum of those recorded
+        "wall_time_s": sum(r.get("wall_time_s") or 0.0 for r in runs),
+        "cpu_time_s": sum(r.get("cpu_time_s") or 0.0 for r in runs),
         "runs": runs,
         "started_utc": started,
         "machine": {**machine, "loadavg_now": list(os.getloadavg())},

@@ -408,3 +408,16 @@ def test_summary_markdown_marks_censored_cells():
     assert "| `x` | 12.5 (3) |" in text
     with pytest.raises(ValueError, match="plant"):
         summary_markdown(_doc(), "mujoco")
+
+
+def test_summary_markdown_random_table_spans_every_bound_run():
+    """Two laws run at different bounds P: one column per bound, '—' where a law was not run."""
+    from gbmpc.analysis.robustness import summary_markdown
+
+    doc = _doc()
+    other = {"random": {"2": {"mean_steps": 30.0, "completed": 9, "trials": 20}}}
+    doc["plants"]["sim"]["laws"]["y"] = other
+    text = summary_markdown(doc, "sim")
+    assert "| P = 2 N s | P = 5 N s |" in text
+    assert "| `x` | — | 12.5 (3) |" in text
+    assert "| `y` | 30.0 (9) | — |" in text

@@ -16,6 +16,7 @@ from gbmpc.baselines.nmpc import (
     load_motion,
     symbolic_model,
 )
+from gbmpc.constraints import DEFAULT_LIMITS
 from gbmpc.gait import stand_still
 from gbmpc.model import MIRROR, Biped
 
@@ -68,6 +69,8 @@ def test_options_validation():
         NMPCOptions(solver="snopt")
     with pytest.raises(ValueError, match="apply"):
         NMPCOptions(apply="pd")
+    with pytest.raises(ValueError, match="clearance_window"):
+        NMPCOptions(clearance_window=(0.8, 0.2))
 
 
 def test_first_horizon_from_stand_still(biped, slow, stand):
@@ -85,6 +88,21 @@ def test_first_horizon_from_stand_still(biped, slow, stand):
     for ph in range(2):
         z_end = res.x[pr._z_index[ph]][-1, -1]
         assert abs(float(biped.swing_ankle_height(z_end[:5], "L"))) < 1e-6
+    # the gaits' swing clearance (constraints.Limits): toe and heel -- on a level sole, at the
+    # ankle's height -- at least `clearance` up inside the window of the step, by the model's
+    # own kinematics at every collocation point (step fraction (k + tau_j) / N)
+    lo, hi = DEFAULT_LIMITS.clearance_window
+    checked = 0
+    for ph in range(2):
+        Z = res.x[pr._z_index[ph]]  # (N, d, 10)
+        for k in range(N):
+            for j in range(Z.shape[1]):
+                frac = (k + pr.tau[j + 1]) / N
+                height = float(biped.swing_ankle_height(Z[k, j, :5], "L"))
+                need = DEFAULT_LIMITS.clearance if lo <= frac <= hi else 0.0
+                assert height >= need - 1e-6, (ph, k, j, frac, height)
+                checked += lo <= frac <= hi
+    assert checked >= 8
     # warm start from the solution: converges at once
     res2, _ = pr.solve(
         stand, dts, slow.gamma, slow.x_c, w0=raw["x"], lam_x0=raw["lam_x"], lam_g0=raw["lam_g"]

@@ -365,6 +365,8 @@ def test_bad_input_raises_value_error_naming_the_argument(graph):
         GraphController(graph, BIPED, reanchor_period=0.0)
     with pytest.raises(ValueError, match="kp"):
         GraphController(graph, BIPED, kp=[1.0, 2.0])
+    with pytest.raises(ValueError, match="hold_feedback must be True or False"):
+        GraphController(graph, BIPED, law="mpc", hold_feedback=1)
     ctl = GraphController(graph, BIPED, "slow")
     with pytest.raises(ValueError, match="motion must be one of"):
         ctl.set_motion("walk")

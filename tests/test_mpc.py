@@ -30,8 +30,8 @@ def graph():
     return build_graph(GraphSpec.from_toml(ROOT / "configs" / "paper.toml"), BIPED)
 
 
-def _pushed(graph, law, impulse, phase, steps=6, gait="slow"):
-    sc = Scenario(motion=gait, start=f"{gait}.a", steps=steps, push_step=1)
+def _pushed(graph, law, impulse, phase, steps=6, gait="slow", **controller):
+    sc = Scenario(motion=gait, start=f"{gait}.a", steps=steps, push_step=1, controller=controller)
     nominal, _ = run_scenario(graph, sc, law, biped=BIPED)
     t1, t2 = nominal.events[0].t, nominal.events[1].t
     tp = t1 + phase * (t2 - t1)
@@ -50,6 +50,28 @@ def test_a_push_that_tips_the_reanchor_law_is_survived_by_the_contact_laws(graph
         assert not new.fell, (law, new.failure_detail)
         assert len(new.events) == 6
         assert new.distance > 2.5  # walking on (6 slow steps ≈ 3.7 m; not standing still)
+
+
+@pytest.mark.slow
+def test_hold_feedback_catches_a_push_late_in_an_edge(graph):
+    """Fast gait, +10 N s on the torso at 70 % of a step, ~0.1 s before an interior waypoint:
+    no re-plan is contact-valid, so re-anchoring is skipped.  Played open loop (no hold
+    feedback) the kept cubic lets the push's torso rate grow: the torso pitches past 0.75 rad
+    and the trailing foot does not lift at the next touchdown.  With the PD on the kept cubic
+    the robot walks 6 more steps with the torso below 0.75 rad (measured 0.87 vs 0.64)."""
+    runs = {}
+    for hold in (False, True):
+        traj, ctl, tp = _pushed(graph, "mpc", 10.0, 0.7, gait="fast", hold_feedback=hold)
+        assert ctl.summary()["reanchor_skips"] > 0  # the mechanism's precondition, both runs
+        window = (traj.t > tp) & (traj.t < tp + 0.4)
+        runs[hold] = (traj, float(traj.x[window, 0].max()))
+    old, old_torso = runs[False]
+    assert old.fell and old.failure == "trailing foot does not lift"
+    assert old_torso > 0.75
+    new, new_torso = runs[True]
+    assert not new.fell, new.failure_detail
+    assert len(new.events) == 6
+    assert new_torso < 0.75
 
 
 def test_the_qp_keeps_the_cop_inside_its_margin_at_every_tick(graph):

@@ -847,8 +847,8 @@ class GraphController:
                 return
             self._start_edge(node, t, x, seg.t1, "edge")
 
-    def _hold(self, seg: _Segment, tau: float, x: np.ndarray) -> None:
-        """Law "mpc", ``hold_feedback``: add ``T (Kp (q* − q) + Kd (q̇* − q̇))`` to ``v_pin``."""
+    def _basis(self, tau: float) -> np.ndarray:
+        """Rows d^k/dτ^k (1, τ, τ², τ³), k = 0, 1, 2, into the (3, 4) buffer (q*, q̇*, v* = P A)."""
         P = self._P
         P[0, 1] = tau
         P[0, 2] = tau * tau
@@ -856,6 +856,13 @@ class GraphController:
         P[1, 1] = 1.0
         P[1, 2] = 2.0 * tau
         P[1, 3] = 3.0 * tau * tau
+        P[2, 2] = 2.0
+        P[2, 3] = 6.0 * tau
+        return P
+
+    def _hold(self, seg: _Segment, tau: float, x: np.ndarray) -> None:
+        """Law "mpc", ``hold_feedback``: add ``T (Kp (q* − q) + Kd (q̇* − q̇))`` to ``v_pin``."""
+        P = self._basis(tau)
         S = self._S
         np.dot(P[:2], seg.A, out=S[:2])
         e, e2 = self._e, self._e2
@@ -937,15 +944,7 @@ class GraphController:
             return u
         self._x[:] = x  # law pd
         v = self._v
-        P = self._P
-        P[0, 1] = tau
-        P[0, 2] = tau * tau
-        P[0, 3] = tau * tau * tau
-        P[1, 1] = 1.0
-        P[1, 2] = 2.0 * tau
-        P[1, 3] = 3.0 * tau * tau
-        P[2, 2] = 2.0
-        P[2, 3] = 6.0 * tau
+        P = self._basis(tau)
         S = self._S
         np.dot(P, seg.A, out=S)
         e = self._e

@@ -706,8 +706,9 @@ def summary_markdown(doc: Mapping, plant: str = "sim") -> str:
         lines.append("")
     rnd_laws = [k for k, v in laws.items() if "random" in v]
     if rnd_laws:
-        Ps = list(laws[rnd_laws[0]]["random"])
-        n = laws[rnd_laws[0]]["random"][Ps[0]]
+        # every bound any law was run at, in increasing order (a law may lack some: "—")
+        Ps = sorted({P for k in rnd_laws for P in laws[k]["random"]}, key=float)
+        n = laws[rnd_laws[0]]["random"][next(iter(laws[rnd_laws[0]]["random"]))]
         lines.append(
             f"| law (random pushes, {n['trials']} trials) | "
             + " | ".join(f"P = {P} N s" for P in Ps)
@@ -718,7 +719,9 @@ def summary_markdown(doc: Mapping, plant: str = "sim") -> str:
             r = laws[law]["random"]
             lines.append(
                 f"| `{law}` | "
-                + " | ".join(f"{r[P]['mean_steps']:.1f} ({r[P]['completed']})" for P in Ps)
+                + " | ".join(
+                    f"{r[P]['mean_steps']:.1f} ({r[P]['completed']})" if P in r else "—" for P in Ps
+                )
                 + " |"
             )
         lines.append("")
