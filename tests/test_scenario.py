@@ -162,8 +162,10 @@ def test_scenario_survives_the_stated_disturbances(graph, law, disturbance):
 def test_dense_graph_keeps_the_paper_run_and_catches_a_push_the_paper_graph_does_not(graph):
     """configs/paper_dense.toml (the paper's graph plus the forward speed-family gaits): the
     paper's run is the same (touchdowns to 1e-9 s, law mpc), and a 13 N s forward push at 70 %
-    of a slow step, which the paper graph's mpc does not survive (the trailing foot does not
-    lift at the next touchdown), is survived with the extra waypoints to land on."""
+    of a slow step, which the paper graph's mpc without hold feedback does not survive (the
+    trailing foot does not lift at the next touchdown), is survived with the extra waypoints to
+    land on.  (With hold feedback the paper graph survives it too: the two levers are measured
+    on/off separately, hold feedback in tests/test_mpc.py.)"""
     from gbmpc.analysis.plant import make_plant
     from gbmpc.analysis.robustness import RobustnessConfig, law_factory, push_map
     from gbmpc.replan import MeasuredStatePlanner
@@ -182,7 +184,7 @@ def test_dense_graph_keeps_the_paper_run_and_catches_a_push_the_paper_graph_does
     cfg = RobustnessConfig(gaits=("slow",), phases=(0.7,), grid_step=13.0, grid_cap=13.0)
     plant = make_plant("sim", BIPED)
     res = {
-        name: push_map(g, law_factory(g, BIPED, "mpc"), plant, cfg, 13.0)
+        name: push_map(g, law_factory(g, BIPED, "mpc", hold_feedback=False), plant, cfg, 13.0)
         for name, g in (("paper", graph), ("dense", dense))
     }
     assert res["paper"]["push"]["slow"]["70"]["fwd"] == 0.0

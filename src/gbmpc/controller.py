@@ -234,7 +234,7 @@ class _Segment:
         self.dst = int(dst)
         self.kind = kind  # "edge" or "reanchor"
         self.late = False  # past its planned arrival at a pre-impact node, no touchdown yet
-        self.hold = False  # law "mpc": re-anchoring skipped, PD on the kept cubic (hold_feedback)
+        self.hold = 0  # law "mpc", hold_feedback: 1 = PD on the kept cubic, 2 = torso PD only
 
     def set(self, K, x0, dyn: StanceDynamics) -> None:
         """Take the fit ``K`` (6, 5) of :class:`CubicFitter` and the anchor ``x0`` (10,)."""
@@ -309,9 +309,13 @@ class GraphController:
         pre-impact one), track the kept cubic with ``v = v* + Kp (q* − q) + Kd (q̇* − q̇)``
         through the contact QP for the rest of the edge (default True).  Without it the
         measured error of a push late in an edge is not fed back until the next waypoint.
-        Not applied on the edge into a touchdown (measured: it made pushes in the last 10 %
-        of a step worse, the swing leg pulled back onto a landing the pushed robot cannot
-        make).
+        On the edge into a touchdown only the torso is fed back (``hold_torso_omega``): the
+        full PD there made pushes in the last 10 % of a step worse (measured: the swing leg
+        pulled back onto a landing the pushed robot cannot make).
+    hold_torso_omega : float
+        Law "mpc", ``hold_feedback`` on the edge into a touchdown: PD on the absolute torso
+        angle alone, ``Kp = ω²``, ``Kd = 2 ω`` [rad/s] (critical damping), the legs' absolute
+        angles kept on the cubic; 0 disables it (default 10 rad/s: 5 and 20 measured worse).
     policy : EdgePolicy, optional
         Source of the subgraph (default: the graph's offline table, :class:`TablePolicy`).
     schedule : sequence of (steps, motion), optional
@@ -341,6 +345,7 @@ class GraphController:
         reanchor_tolerance: float = 0.25,
         reanchor_skip_window: float = 0.12,
         hold_feedback: bool = True,
+        hold_torso_omega: float = 10.0,
         policy: EdgePolicy | None = None,
         schedule=(),
         x0=None,
@@ -399,6 +404,9 @@ class GraphController:
         if not isinstance(hold_feedback, bool):
             raise ValueError(f"hold_feedback must be True or False, got {hold_feedback!r}")
         self.hold_feedback = hold_feedback
+        w = _positive(hold_torso_omega, "hold_torso_omega", allow_zero=True)
+        self.hold_torso_omega = w
+        self._torso_kp, self._torso_kd = w * w, 2.0 * w
         self._planner = MeasuredStatePlanner(graph, biped, planner) if law == "mpc" else None
         self._t_replan = -math.inf
         if policy is None:
@@ -808,7 +816,11 @@ class GraphController:
                         continue
                     if seg.t1 - t < self.reanchor_skip_window:
                         seg.t_next = self._t_next(t, seg.t1)
-                        seg.hold = self.hold_feedback and self._kind_of[seg.dst] != "pre_impact"
+                        if self.hold_feedback:  # feed the error back while the cubic is kept
+                            if self._kind_of[seg.dst] != "pre_impact":
+                                seg.hold = 1
+                            elif self.hold_torso_omega > 0.0:
+                                seg.hold = 2
                         self._reanchor_skips += 1
                         continue
                 K = self._fit(x, self._X[seg.dst], seg.t1 - t)
@@ -832,6 +844,7 @@ class GraphController:
             node = seg.dst
             if self._kind_of[node] == "pre_impact":  # late touchdown: extrapolate the cubic
                 seg.late = True
+                seg.hold = 0  # the extrapolated cubic is no reference to feed back to
                 seg.t_next = math.inf
                 self.log.append(
                     Decision(
@@ -861,11 +874,22 @@ class GraphController:
         return P
 
     def _hold(self, seg: _Segment, tau: float, x: np.ndarray) -> None:
-        """Law "mpc", ``hold_feedback``: add ``T (Kp (q* − q) + Kd (q̇* − q̇))`` to ``v_pin``."""
+        """Law "mpc", ``hold_feedback``: add ``T (Kp (q* − q) + Kd (q̇* − q̇))`` to ``v_pin``.
+
+        ``seg.hold == 2`` (edge into a touchdown): the torso angle q₀ alone, with the hip
+        angles moved with it (thigh angle = q_hip − q₀) so that the legs' absolute angles stay
+        on the cubic.
+        """
         P = self._basis(tau)
         S = self._S
         np.dot(P[:2], seg.A, out=S[:2])
         e, e2 = self._e, self._e2
+        if seg.hold == 2:
+            d = self._torso_kp * (S[0, 0] - x[0]) + self._torso_kd * (S[1, 0] - x[5])
+            e[:3] = d
+            e[3:] = 0.0
+            self._vpin += self._dyn.to_pin(seg.mode, e, e2)
+            return
         np.subtract(S[0], x[:5], out=e)
         np.multiply(self.kp, e, out=e)
         np.subtract(S[1], x[5:], out=e2)
