@@ -367,6 +367,8 @@ def test_bad_input_raises_value_error_naming_the_argument(graph):
         GraphController(graph, BIPED, kp=[1.0, 2.0])
     with pytest.raises(ValueError, match="hold_feedback must be True or False"):
         GraphController(graph, BIPED, law="mpc", hold_feedback=1)
+    with pytest.raises(ValueError, match="hold_torso_omega must be finite and >= 0"):
+        GraphController(graph, BIPED, law="mpc", hold_torso_omega=-1.0)
     ctl = GraphController(graph, BIPED, "slow")
     with pytest.raises(ValueError, match="motion must be one of"):
         ctl.set_motion("walk")

@@ -74,6 +74,22 @@ def test_hold_feedback_catches_a_push_late_in_an_edge(graph):
     assert new_torso < 0.75
 
 
+@pytest.mark.slow
+def test_torso_hold_feedback_catches_a_backward_push_just_before_a_touchdown(graph):
+    """Slow gait, −16 N s at 90 % of a step, on the edge into the touchdown: the re-anchor is
+    skipped there.  With the kept cubic played open loop (``hold_torso_omega=0``) the CoP
+    leaves the foot at the heel; with the torso alone fed back on that edge the robot walks 6
+    more steps and every touchdown impulse pushes (Λ_y > 0)."""
+    old, ctl_old, _ = _pushed(graph, "mpc", -16.0, 0.9, hold_torso_omega=0.0)
+    assert ctl_old.summary()["reanchor_skips"] > 0
+    assert old.fell and old.failure == "CoP outside the foot"
+    new, ctl_new, _ = _pushed(graph, "mpc", -16.0, 0.9)
+    assert ctl_new.summary()["reanchor_skips"] > 0
+    assert not new.fell, new.failure_detail
+    assert len(new.events) == 6
+    assert all(e.impulse[1] > 0 for e in new.events)
+
+
 def test_the_qp_keeps_the_cop_inside_its_margin_at_every_tick(graph):
     """At every control tick of the pushed run (the plant's CoP for the input computed there),
     the CoP is within the QP's margin; the same push under exact inverse dynamics puts it off

@@ -315,7 +315,7 @@ class GraphController:
     hold_torso_omega : float
         Law "mpc", ``hold_feedback`` on the edge into a touchdown: PD on the absolute torso
         angle alone, ``Kp = ω²``, ``Kd = 2 ω`` [rad/s] (critical damping), the legs' absolute
-        angles kept on the cubic; 0 disables it (default 10 rad/s: 5 and 20 measured worse).
+        angles kept on the cubic; 0 disables it (default 10 rad/s; 20 measured worse).
     policy : EdgePolicy, optional
         Source of the subgraph (default: the graph's offline table, :class:`TablePolicy`).
     schedule : sequence of (steps, motion), optional
