@@ -72,10 +72,11 @@ Feedback laws (``law=``, never replacing the paper's silently):
   not, and whenever the contact QP is active inside an edge (at most every ``replan_min``
   s), the next waypoint and its arrival time are re-chosen by ``cost(x → x_j, h) + V(j)``
   over the graph's nodes and a time grid.  With no valid candidate the current plan is kept;
-  if that happens within ``reanchor_skip_window`` of an interior waypoint (not a touchdown),
-  re-anchoring is skipped and the rest of the edge tracks the kept cubic with the PD of law
-  ``"pd"`` on top (``hold_feedback``), so the push's error is fed back rather than left to
-  grow under a feed-forward acceleration.
+  if that happens within ``reanchor_skip_window`` of the arrival, re-anchoring is skipped and
+  the rest of the edge tracks the kept cubic with feedback on top (``hold_feedback``): the PD
+  of law ``"pd"`` before an interior waypoint, a PD on the torso angle alone before a
+  touchdown (``hold_torso_omega``), so the push's error is fed back rather than left to grow
+  under a feed-forward acceleration.
 
 The tracking (exact inverse dynamics or the contact QP) and the cubic are the real-time core
 (:mod:`gbmpc.realtime`: :class:`~gbmpc.realtime.dynamics.StanceDynamics` is the one
@@ -883,19 +884,24 @@ class GraphController:
         P = self._basis(tau)
         S = self._S
         np.dot(P[:2], seg.A, out=S[:2])
-        e, e2 = self._e, self._e2
+        w = self._e2
         if seg.hold == 2:
-            d = self._torso_kp * (S[0, 0] - x[0]) + self._torso_kd * (S[1, 0] - x[5])
-            e[:3] = d
-            e[3:] = 0.0
-            self._vpin += self._dyn.to_pin(seg.mode, e, e2)
-            return
-        np.subtract(S[0], x[:5], out=e)
+            w[:3] = self._torso_kp * (S[0, 0] - x[0]) + self._torso_kd * (S[1, 0] - x[5])
+            w[3:] = 0.0
+        else:
+            w.fill(0.0)
+            self._add_pd(S, x[:5], x[5:], w)
+        self._vpin += self._dyn.to_pin(seg.mode, w, self._e)
+
+    def _add_pd(self, S: np.ndarray, q, qd, v: np.ndarray) -> None:
+        """``v += Kp (q* − q) + Kd (q̇* − q̇)`` with q* = S[0], q̇* = S[1] (law pd, hold)."""
+        e = self._e
+        np.subtract(S[0], q, out=e)
         np.multiply(self.kp, e, out=e)
-        np.subtract(S[1], x[5:], out=e2)
-        np.multiply(self.kd, e2, out=e2)
-        e += e2
-        self._vpin += self._dyn.to_pin(seg.mode, e, e2)
+        v += e
+        np.subtract(S[1], qd, out=e)
+        np.multiply(self.kd, e, out=e)
+        v += e
 
     def _reanchor_in_place(self, seg: _Segment, x: np.ndarray) -> None:
         """A later call at the newest segment's start time: take its (newer) state as anchor.
@@ -971,13 +977,8 @@ class GraphController:
         P = self._basis(tau)
         S = self._S
         np.dot(P, seg.A, out=S)
-        e = self._e
-        np.subtract(S[0], self._q, out=e)
-        np.multiply(self.kp, e, out=e)
-        np.add(S[2], e, out=v)
-        np.subtract(S[1], self._qd, out=e)
-        np.multiply(self.kd, e, out=e)
-        v += e
+        np.copyto(v, S[2])
+        self._add_pd(S, self._q, self._qd, v)
         return self._dyn.inverse_dynamics(seg.mode, self._q, self._qd, v)
 
     __call__ = update
