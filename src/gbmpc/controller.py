@@ -67,16 +67,17 @@ Feedback laws (``law=``, never replacing the paper's silently):
   admissible acceleration (weighted) is realised instead, so a push saturates the ankle rather
   than tipping the foot;
 * ``"mpc"`` -- ``"qp"`` plus decisions from the measured state
-  (:class:`gbmpc.replan.MeasuredStatePlanner`): at every waypoint and touchdown the subgraph's
-  edge is checked from the measured state (contact-valid and mode-invariant cubic); if it is
-  not, and whenever the contact QP is active inside an edge (at most every ``replan_min``
-  s), the next waypoint and its arrival time are re-chosen by ``cost(x → x_j, h) + V(j)``
-  over the graph's nodes and a time grid.  With no valid candidate the current plan is kept;
-  if that happens within ``reanchor_skip_window`` of the arrival, re-anchoring is skipped and
-  the rest of the edge tracks the kept cubic with feedback on top (``hold_feedback``): the PD
-  of law ``"pd"`` before an interior waypoint, a PD on the torso angle alone before a
-  touchdown (``hold_torso_omega``), so the push's error is fed back rather than left to grow
-  under a feed-forward acceleration.
+  (:class:`gbmpc.replan.MeasuredStatePlanner`): at every waypoint, touchdown and re-anchor the
+  cubic to the planned waypoint is checked from the measured state (contact-valid and
+  mode-invariant: :class:`gbmpc.realtime.edge_check.EdgeCheck`, the planner's check for one
+  cubic, ~0.1 ms); if it is not, and whenever the contact QP is active inside an edge (at
+  most every ``replan_min`` s), the next waypoint and its arrival time are re-chosen by
+  ``cost(x → x_j, h) + V(j)`` over the graph's nodes and a time grid.  With no valid
+  candidate the current plan is kept; if that happens within ``reanchor_skip_window`` of the
+  arrival, re-anchoring is skipped and the rest of the edge tracks the kept cubic with
+  feedback on top (``hold_feedback``): the PD of law ``"pd"`` before an interior waypoint, a
+  PD on the torso angle alone before a touchdown (``hold_torso_omega``), so the push's error
+  is fed back rather than left to grow under a feed-forward acceleration.
 
 The tracking (exact inverse dynamics or the contact QP) and the cubic are the real-time core
 (:mod:`gbmpc.realtime`: :class:`~gbmpc.realtime.dynamics.StanceDynamics` is the one
@@ -121,6 +122,7 @@ from gbmpc.policy import EdgePolicy, TablePolicy
 from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
 from gbmpc.realtime.cubic import CubicFitter
 from gbmpc.realtime.dynamics import StanceDynamics
+from gbmpc.realtime.edge_check import EdgeCheck
 from gbmpc.replan import MeasuredStatePlanner, PlannerOptions
 
 __all__ = [
@@ -409,6 +411,11 @@ class GraphController:
         self.hold_torso_omega = w
         self._torso_kp, self._torso_kd = w * w, 2.0 * w
         self._planner = MeasuredStatePlanner(graph, biped, planner) if law == "mpc" else None
+        if self._planner is not None:  # the one-cubic check of re-anchors and edge starts
+            o = self._planner.options
+            dyn = StanceDynamics(biped)  # its own Data and buffers
+            self._check = EdgeCheck(dyn, o.normal_min, o.mu, o.cop_margin, o.nodes)
+            self._Kc = np.zeros((6, 5))
         self._t_replan = -math.inf
         if policy is None:
             policy = TablePolicy(graph)
@@ -758,10 +765,11 @@ class GraphController:
         """
         tic = time.perf_counter()
         mode = self._mode_of[node]
-        pl = self._planner
-        nodes, hh = np.array([dst]), np.array([h])
-        _, viol = pl.evaluate(x, mode, self._sub(), nodes, hh)
-        valid = viol[0] <= tol and bool(pl.invariant(x, mode, nodes, hh)[0])
+        chk = self._check
+        A = self._fitter.fit(x, self._X[dst], h, self._Kc)[:4]
+        valid = chk.contact_violation(A, h, mode, tol) <= tol and chk.invariant(
+            A, h, mode, self._kind_of[dst] == "pre_impact"
+        )
         self.decision_times.append(time.perf_counter() - tic)
         return valid
 

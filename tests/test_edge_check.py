@@ -1,0 +1,144 @@
+"""The one-cubic check of the 1 kHz path (gbmpc.realtime.edge_check) against its references.
+
+Mode invariance: the same verdicts as the batched certificate
+(:func:`gbmpc.transition.mode_invariance_ok_unchecked`) on random edges from perturbed graph
+states, with and without subdivision, and every certified edge's swing ankle above the ground
+on a dense grid of the biped's own kinematics.  Contact: the planner's batched violation
+(generated kernels) against this check's (Pinocchio inverse dynamics).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gbmpc.graph import GraphSpec, build_graph
+from gbmpc.model import Biped
+from gbmpc.realtime.dynamics import StanceDynamics
+from gbmpc.realtime.edge_check import EdgeCheck
+from gbmpc.replan import MeasuredStatePlanner
+from gbmpc.transition import hermite_coefficients_unchecked, mode_invariance_ok_unchecked
+
+ROOT = Path(__file__).resolve().parents[1]
+BIPED = Biped()
+
+
+@pytest.fixture(scope="module")
+def graph():
+    return build_graph(GraphSpec.from_toml(ROOT / "configs" / "paper.toml"), BIPED)
+
+
+def _cases(graph, n, seed, noise=(0.03, 0.3)):
+    """n random edges (x0, x1, h, mode, pre-impact end, target node): a perturbed graph state
+    to a node of the same mode in a random time."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        i = int(rng.integers(graph.n_nodes))
+        mode = str(graph.modes[i])
+        same = np.flatnonzero((graph.modes == mode) & (graph.kinds != "post_impact"))
+        j = int(rng.choice(same))
+        x0 = graph.states[i].copy()
+        if rng.random() < 0.8:  # else exactly on the node (touching starts stay touching)
+            x0[:5] += rng.normal(0.0, noise[0], 5)
+            x0[5:] += rng.normal(0.0, noise[1], 5)
+        h = float(rng.uniform(0.05, 0.9))
+        out.append((x0, graph.states[j], h, mode, bool(graph.kinds[j] == "pre_impact"), j))
+    return out
+
+
+def _batched(x0, x1, h, mode, pre, depth=12):
+    return bool(
+        mode_invariance_ok_unchecked(
+            BIPED, x0[None], x1[None], np.array([h]), mode, np.array([pre]), 8, max_depth=depth
+        )[0]
+    )
+
+
+def _coeffs(x0, x1, h):
+    return hermite_coefficients_unchecked(x0[None], x1[None], np.array([h]))[0]
+
+
+def _check(**kw):
+    return EdgeCheck(StanceDynamics(BIPED), 30.0, 0.7, 0.01, **kw)
+
+
+def test_invariance_verdicts_equal_the_batched_certificate(graph):
+    """600 random edges: the same verdict as the batched certificate, at full depth and with no
+    subdivision at all (max_depth = 0) -- and the two depths disagree on some edges, so the
+    subdivision is exercised, not only the grid."""
+    cases = _cases(graph, 600, seed=3)
+    full, flat = _check(), _check(max_depth=0)
+    fast = [full.invariant(_coeffs(*c[:3]), c[2], c[3], c[4]) for c in cases]
+    ref = [_batched(*c[:5]) for c in cases]
+    assert fast == ref
+    fast0 = [flat.invariant(_coeffs(*c[:3]), c[2], c[3], c[4]) for c in cases]
+    ref0 = [_batched(*c[:5], depth=0) for c in cases]
+    assert fast0 == ref0
+    assert 100 <= sum(ref) <= 500  # both verdicts are well represented
+    assert sum(a != b for a, b in zip(ref, ref0, strict=True)) >= 5  # subdivision decided some
+    assert sum(c[4] and r for c, r in zip(cases, ref, strict=True)) >= 10  # touchdown ends
+
+
+def test_certified_edges_keep_the_swing_ankle_above_the_ground(graph):
+    """Every edge the check certifies: the swing ankle (the biped's kinematics) is above the
+    stance ankle at 801 times inside (0, h), and a pre-impact end is on the ground."""
+    chk = _check()
+    n_ok = 0
+    for x0, x1, h, mode, pre, _ in _cases(graph, 300, seed=5):
+        A = _coeffs(x0, x1, h)
+        if not chk.invariant(A, h, mode, pre):
+            continue
+        n_ok += 1
+        t = np.linspace(0.0, h, 803)[1:-1]
+        q = np.polynomial.polynomial.polyval(t, A).T  # (801, 5)
+        left, right = BIPED.ankle_positions(q)
+        height = (right[:, 1] - left[:, 1]) * (1.0 if mode == "L" else -1.0)
+        assert height.min() > 0.0
+        lend, rend = BIPED.ankle_positions(x1[:5])
+        end = (rend[1] - lend[1]) * (1.0 if mode == "L" else -1.0)
+        assert abs(end) < 1e-6 if pre else end > 0.0
+    assert n_ok >= 50
+
+
+def test_contact_violation_equals_the_planners(graph):
+    """The violation from Pinocchio's inverse dynamics at the planner's samples equals the
+    planner's from the generated kernels; the early exit keeps the yes/no answer."""
+    planner = MeasuredStatePlanner(graph, BIPED)
+    sub = graph.subgraphs["slow"]
+    chk = _check()
+    E = graph.edges
+    rng = np.random.default_rng(7)
+    vals, ref = [], []
+    for e in rng.choice(np.flatnonzero(~E.is_impact), 200):
+        i, j = int(E.src[e]), int(E.dst[e])  # a graph edge from a perturbed start, re-timed
+        x0 = graph.states[i] + np.r_[rng.normal(0.0, 0.01, 5), rng.normal(0.0, 0.3, 5)]
+        x1, h, mode = graph.states[j], float(E.h[e] * rng.uniform(0.6, 1.3)), graph.modes[i]
+        ref.append(float(planner.evaluate(x0, mode, sub, np.array([j]), np.array([h]))[1][0]))
+        vals.append(chk.contact_violation(_coeffs(x0, x1, h), h, mode))
+        early = chk.contact_violation(_coeffs(x0, x1, h), h, mode, stop=0.0)
+        assert (early > 0.0) == (ref[-1] > 0.0)
+    np.testing.assert_allclose(vals, ref, rtol=1e-9, atol=1e-12)
+    assert 20 <= sum(r == 0.0 for r in ref) <= 180
+
+
+@pytest.mark.parametrize(
+    ("kw", "field"),
+    [
+        ({"normal_min": -1.0}, "normal_min"),
+        ({"mu": 0.0}, "mu"),
+        ({"cop_margin": 0.2}, "cop_margin"),
+        ({"nodes": 0}, "nodes"),
+        ({"samples": 2.5}, "samples"),
+        ({"max_depth": -1}, "max_depth"),
+        ({"touch_tol": 0.0}, "touch_tol"),
+    ],
+)
+def test_bad_settings_are_rejected_naming_the_field(kw, field):
+    args = {"normal_min": 30.0, "mu": 0.7, "cop_margin": 0.01} | kw
+    with pytest.raises(ValueError, match=field):
+        EdgeCheck(StanceDynamics(BIPED), **args)
+    with pytest.raises(ValueError, match="dynamics"):
+        EdgeCheck(BIPED, 30.0, 0.7, 0.01)
