@@ -79,10 +79,10 @@ class ContactQP:
 
     Attributes
     ----------
-    counts : ndarray (3,) of int64
+    counts : ndarray (3,) of int
         Calls of :meth:`input`, ticks on which the QP was solved (the plain inverse dynamics
-        violated a limit), and solver failures (none expected: the QP is always feasible).
-        In place, so that counting allocates nothing.
+        violated a limit), and solver failures (none expected: the QP is always feasible);
+        a new array per access (the counters themselves are plain ints).
     active : bool
         Whether the last call solved the QP.
     """
@@ -114,7 +114,7 @@ class ContactQP:
         self._b = np.zeros(5)
         self._bl = np.full(5, -1e30)
         self._sense = np.zeros(5, dtype=c_int)
-        self.counts = np.zeros(3, dtype=np.int64)
+        self._calls = self._solves = self._failures = 0
         self.active = False
 
     @staticmethod
@@ -125,19 +125,24 @@ class ContactQP:
         return np.array([body, hip_sw, hip_st, knee_sw, knee_st], dtype=float)
 
     @property
+    def counts(self) -> np.ndarray:
+        """(calls, solves, failures), see the class attributes."""
+        return np.array([self._calls, self._solves, self._failures])
+
+    @property
     def calls(self) -> int:
         """Calls of :meth:`input`."""
-        return int(self.counts[0])
+        return self._calls
 
     @property
     def solves(self) -> int:
         """Ticks on which the QP was solved."""
-        return int(self.counts[1])
+        return self._solves
 
     @property
     def failures(self) -> int:
         """Solver failures (the exact inverse dynamics was kept)."""
-        return int(self.counts[2])
+        return self._failures
 
     def margins(self, w: np.ndarray) -> tuple[float, float, float, float, float]:
         """Constraint values ≥ 0 when satisfied, for a wrench w = (F_x, N, m_a)."""
@@ -162,16 +167,14 @@ class ContactQP:
     def _limit(self, mode: str, u: np.ndarray) -> np.ndarray:
         """u itself if its wrench is admissible, else the input of the QP's acceleration."""
         dyn = self.dyn
-        counts = self.counts
-        counts[0] += 1
-        fx, n, ma = dyn.wrench
+        self._calls += 1
+        fx, n, ma = dyn.fx, dyn.fn, dyn.ma  # floats: wrench_map reuses no buffer of these
         mu, toe, heel = self._mu, self._toe, self._heel
         if n >= self._nmin and abs(fx) <= mu * n and toe * n + ma >= 0.0 and -ma - heel * n >= 0.0:
             self.active = False
             return u
         self.active = True
-        counts[1] += 1
-        fx, n, ma = float(fx), float(n), float(ma)  # wrench_map reuses no buffer of these
+        self._solves += 1
         G = dyn.wrench_map(mode)  # at the configuration of this inverse dynamics
         A, b = self._A, self._b
         # rows: -N <= N0 - Nmin ; F_x - mu N <= -(F0 - mu N0) ; -F_x - mu N <= F0 + mu N0 ;
@@ -192,6 +195,6 @@ class ContactQP:
         b[4] = -ma - heel * n
         x, _, exitflag, _ = daqp.solve(self._W[mode], self._f, A, b, self._bl, self._sense)
         if exitflag < 1:  # cannot happen for a full-rank map; keep the exact input
-            counts[2] += 1
+            self._failures += 1
             return u
         return dyn.shift(mode, x)  # u(v + δ) = u(v) + P M T δ (affine, exact)

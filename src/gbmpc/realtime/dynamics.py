@@ -77,6 +77,8 @@ class StanceDynamics:
         self.u = np.zeros(6)
         #: (F_x [N], N [N], m_a [N m]) of the last :meth:`inverse_dynamics` with wrench=True
         self.wrench = np.zeros(3)
+        #: the same three as Python floats (the per-tick contact test reads these)
+        self.fx = self.fn = self.ma = 0.0
         self._G = np.zeros((3, 5))
         self._MT = np.zeros((5, 5))
         self._M = np.zeros((5, 5))
@@ -119,11 +121,14 @@ class StanceDynamics:
         np.dot(md.P_id, tau, out=u)
         if wrench:
             pin.centerOfMass(md.model, md.data, self._qp, self._qdp, self._vp)
-            a = md.data.acom[0]
+            ax, ay, _ = md.data.acom[0].tolist()  # Python floats: cheaper scalar arithmetic
+            self.fx = fx = self.mass * ax
+            self.fn = fn = self.mass * (ay + self.gravity)
+            self.ma = ma = u.item(md.ankle) + self.ankle_height * fx
             w = self.wrench
-            w[0] = self.mass * a[0]
-            w[1] = self.mass * (a[1] + self.gravity)
-            w[2] = u[md.ankle] + self.ankle_height * w[0]
+            w[0] = fx
+            w[1] = fn
+            w[2] = ma
         return u
 
     def wrench_map(self, mode: str, q=None) -> np.ndarray:
