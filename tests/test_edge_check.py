@@ -142,3 +142,40 @@ def test_bad_settings_are_rejected_naming_the_field(kw, field):
         EdgeCheck(StanceDynamics(BIPED), **args)
     with pytest.raises(ValueError, match="dynamics"):
         EdgeCheck(BIPED, 30.0, 0.7, 0.01)
+
+
+def test_planner_start_screen_is_the_ground_reaction_at_the_start(graph):
+    """The planner's τ = 0 screen (one wrench map for all candidates) equals the violation of
+    the single-state ground reaction at the cubic's start; after a forward push most
+    candidates already fail there, and the screened decision equals the unscreened one."""
+    planner = MeasuredStatePlanner(graph, BIPED)
+    o, p = planner.options, BIPED.params
+    sub = graph.subgraphs["slow"]
+    a = int(np.flatnonzero(graph.names == "slow.a")[0])
+    x = graph.states[a].copy()
+    x[5] += 0.6  # torso rate after a forward push
+    cand = planner.candidates(sub, "L")
+    nodes = np.repeat(cand, len(o.h_grid))
+    hs = np.tile(np.asarray(o.h_grid), cand.size)
+    v0 = planner.start_violation(x, "L", nodes, hs)
+    toe, heel = p.foot_toe - o.cop_margin, -p.foot_heel + o.cop_margin
+    for k in range(0, nodes.size, 7):
+        A = _coeffs(x, graph.states[nodes[k]], hs[k])
+        gr = BIPED.ground_reaction(x[:5], x[5:], 2.0 * A[2], "L")
+        fx, n = gr.force
+        ma = -gr.cop * n  # moment about the ankle's ground point: CoP = -m_a / N
+        ref = max(
+            o.normal_min - n,
+            abs(fx) - o.mu * n,
+            -(toe * n + ma) / (toe - heel),
+            (ma + heel * n) / (toe - heel),
+            0.0,
+        ) / (BIPED.total_mass * p.gravity)
+        assert v0[k] == pytest.approx(ref, rel=1e-9, abs=1e-12)
+    assert (v0 > 0).mean() > 0.5
+    J, viol = planner.evaluate(x, "L", sub, nodes, hs)
+    assert np.all(viol >= v0 - 1e-9)  # the full samples include the start
+    plan = planner.decide(x, "L", sub)
+    ok = np.flatnonzero(viol == 0.0)
+    assert plan.valid == ok.size
+    assert plan.feasible and plan.cost == pytest.approx(float(J[ok].min()), rel=1e-12)

@@ -22,7 +22,13 @@ cubic is
   ground, and touches it at the end only for a pre-impact target).
 
 The integral uses ``nodes`` Gauss–Legendre points (4 by default: a ranking, not the graph's
-8-node cost), batched with the generated kernels.  A 1-D refinement of ``h`` (golden section on
+8-node cost), batched with the generated kernels.  Candidates are first screened at τ = 0,
+where all share the measured (q, q̇) and the stance wrench is affine in the cubic's initial
+acceleration: one inverse dynamics and one wrench map (Pinocchio) give every candidate's start
+violation, and only those that pass are sampled in full (after a push ~98 % fail at the start;
+a decision then costs ~0.3 ms instead of ~1.2 ms).  The cheapest valid candidate is certified
+by the one-cubic certificate of :class:`gbmpc.realtime.edge_check.EdgeCheck`, the rest in one
+batch.  A 1-D refinement of ``h`` (golden section on
 the best target) follows the grid.  The result names the best candidate and whether one was
 valid at all.
 """
@@ -36,6 +42,8 @@ import numpy as np
 
 from gbmpc.graph import Graph, Subgraph
 from gbmpc.model import Biped
+from gbmpc.realtime.dynamics import StanceDynamics
+from gbmpc.realtime.edge_check import EdgeCheck
 from gbmpc.transition import hermite_coefficients_unchecked, mode_invariance_ok_unchecked
 
 __all__ = ["PlannerOptions", "Plan", "MeasuredStatePlanner"]
@@ -156,6 +164,13 @@ class MeasuredStatePlanner:
         pl = biped.ankle_positions(graph.states[:, :5])  # (left, right), each (n_nodes, 2)
         self._ankle_x = (pl[0][:, 0].copy(), pl[1][:, 0].copy())
         self._pre = graph.kinds == "pre_impact"
+        # the start sample of every candidate from one wrench map (see decide), and the
+        # one-cubic certificate for the cheapest candidate
+        self._dyn = StanceDynamics(biped)
+        self._check = EdgeCheck(
+            self._dyn, options.normal_min, options.mu, options.cop_margin, options.nodes
+        )
+        self._zero = np.zeros(5)
         self.calls = 0
 
     def candidates(self, sub: Subgraph, mode: str) -> np.ndarray:
@@ -212,6 +227,38 @@ class MeasuredStatePlanner:
         J = effort - sub.gamma * progress + sub.cost_to_go[nodes]
         return J, violation
 
+    def start_violation(self, x, mode: str, nodes, h) -> np.ndarray:
+        """Contact violation (k,) of the cubics from ``x`` to ``nodes`` in ``h`` at τ = 0 only.
+
+        At τ = 0 every candidate has the measured (q, q̇) and only its acceleration
+        ``v(0) = 2 a₂`` differs; the wrench is affine in it (:meth:`StanceDynamics.wrench_map`),
+        so one inverse dynamics and one wrench map give all k.  Same definition as
+        :meth:`evaluate`'s (whose samples include τ = 0), from Pinocchio instead of the
+        generated kernels (equal to rounding).
+        """
+        dyn = self._dyn
+        q, qd = x[:5], x[5:]
+        dyn.inverse_dynamics(mode, q, qd, self._zero, wrench=True)
+        fx0, fn0, ma0 = dyn.fx, dyn.fn, dyn.ma
+        G = dyn.wrench_map(mode)
+        x1 = self.graph.states[nodes]
+        hh = np.asarray(h, dtype=float)[:, None]
+        v0 = 2.0 * (3.0 * (x1[:, :5] - q) - hh * (2.0 * qd + x1[:, 5:])) / hh**2
+        W = v0 @ G.T  # (k, 3): the change of (F_x, N, m_a) from v = 0
+        fx, fn, ma = W[:, 0] + fx0, W[:, 1] + fn0, W[:, 2] + ma0
+        o = self.options
+        lf = self._toe - self._heel
+        viol = np.maximum.reduce(
+            [
+                o.normal_min - fn,
+                np.abs(fx) - o.mu * fn,
+                -(self._toe * fn + ma) / lf,
+                (ma + self._heel * fn) / lf,
+                np.zeros_like(fn),
+            ]
+        )
+        return viol / (self._mass * self._g)
+
     def invariant(self, x, mode: str, nodes, h) -> np.ndarray:
         """Certified mode invariance (k,) bool of the cubics from ``x`` to ``nodes`` in ``h``.
 
@@ -236,15 +283,39 @@ class MeasuredStatePlanner:
         """
         valid = np.flatnonzero(viol == 0.0)
         order = valid[np.argsort(J[valid], kind="stable")]
-        # certify the cheapest alone (it usually passes), then all the others in one batch
-        # (the certificate's cost is nearly independent of the batch size at these sizes)
-        for idx in (order[:1], order[1:]):
-            if idx.size == 0:
-                break
+        if order.size == 0:
+            return -1, False
+        # certify the cheapest alone (it usually passes: the one-cubic certificate, same
+        # verdicts), then all the others in one batch (the batched certificate's cost is nearly
+        # independent of the batch size at these sizes)
+        i = int(order[0])
+        A = hermite_coefficients_unchecked(
+            x[None], self.graph.states[nodes[i : i + 1]], h[i : i + 1]
+        )
+        if self._check.invariant(A[0], float(h[i]), mode, bool(self._pre[nodes[i]])):
+            return i, True
+        idx = order[1:]
+        if idx.size:
             inv = self.invariant(x, mode, nodes[idx], h[idx])
             if np.any(inv):
                 return int(idx[np.argmax(inv)]), True
         return -1, False
+
+    def _screened(self, x, mode, sub, nodes, h) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`evaluate` on the candidates that pass the start sample, J = inf elsewhere.
+
+        After a push nearly every candidate fails already at τ = 0 (measured on pushed runs:
+        ~98 %); those keep their start violation (> 0: invalid all the same) and are not
+        sampled further.  Candidates within ``1e-9`` of the limit at the start are evaluated in
+        full, so the rounding difference of the two evaluations decides nothing.
+        """
+        v0 = self.start_violation(x, mode, nodes, h)
+        keep = np.flatnonzero(v0 <= 1e-9)
+        J = np.full(nodes.size, np.inf)
+        viol = v0
+        if keep.size:
+            J[keep], viol[keep] = self.evaluate(x, mode, sub, nodes[keep], h[keep])
+        return J, viol
 
     def decide(self, x, mode: str, sub: Subgraph) -> Plan:
         """The best (target, arrival time) from the measured ``x`` (10,) in ``mode``.
@@ -257,7 +328,7 @@ class MeasuredStatePlanner:
             return Plan(-1, math.nan, math.inf, 0, 0, math.inf)
         nodes = np.repeat(cand, self._h.size)
         h = np.tile(self._h, cand.size)
-        J, viol = self.evaluate(x, mode, sub, nodes, h)
+        J, viol = self._screened(x, mode, sub, nodes, h)
         i, valid = self._best(x, mode, nodes, h, J, viol)
         nvalid = int(np.count_nonzero(viol == 0.0))
         if i < 0:
@@ -271,7 +342,7 @@ class MeasuredStatePlanner:
         lo, hi = h0 / 1.3, min(h0 * 1.3, 3.0)
         hs = np.linspace(lo, hi, 9)
         nodes = np.full(hs.size, node)
-        J, viol = self.evaluate(x, mode, sub, nodes, hs)
+        J, viol = self._screened(x, mode, sub, nodes, hs)
         viol = np.where(J < J0, viol, np.inf)
         i, valid = self._best(x, mode, nodes, hs, J, viol)
         if valid:
