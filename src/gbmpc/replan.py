@@ -208,19 +208,7 @@ class MeasuredStatePlanner:
         fx = self._mass * acc[:, 0]
         fn = self._mass * (acc[:, 1] + self._g)
         ma = u[:, self._ankle[mode]] + self._a * fx
-        o = self.options
-        # constraint violations [N] (0 where satisfied), the CoP rows as moments / foot length
-        lf = self._toe - self._heel
-        viol = np.maximum.reduce(
-            [
-                o.normal_min - fn,
-                np.abs(fx) - o.mu * fn,
-                -(self._toe * fn + ma) / lf,
-                (ma + self._heel * fn) / lf,
-                np.zeros_like(fn),
-            ]
-        )
-        violation = viol.reshape(k, n).max(axis=1) / (self._mass * self._g)
+        violation = self._violation(fx, fn, ma).reshape(k, n).max(axis=1)
         effort = 0.5 * h * ((u * u).sum(axis=1).reshape(k, n) @ self._w)
         side = 0 if mode == "L" else 1  # the stance ankle's horizontal position, now and at j
         progress = b.ankle_positions(x[:5])[side][0] - self._ankle_x[side][nodes]
@@ -245,7 +233,12 @@ class MeasuredStatePlanner:
         hh = np.asarray(h, dtype=float)[:, None]
         v0 = 2.0 * (3.0 * (x1[:, :5] - q) - hh * (2.0 * qd + x1[:, 5:])) / hh**2
         W = v0 @ G.T  # (k, 3): the change of (F_x, N, m_a) from v = 0
-        fx, fn, ma = W[:, 0] + fx0, W[:, 1] + fn0, W[:, 2] + ma0
+        return self._violation(W[:, 0] + fx0, W[:, 1] + fn0, W[:, 2] + ma0)
+
+    def _violation(self, fx, fn, ma) -> np.ndarray:
+        """Contact violation over the weight of stance wrenches (F_x, N, m_a), arrays [N, N m]:
+        the largest excess of N_min − N, |F_x| − μ N and the CoP rows (moments over the
+        admissible foot length), 0 where all hold."""
         o = self.options
         lf = self._toe - self._heel
         viol = np.maximum.reduce(
