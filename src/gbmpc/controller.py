@@ -77,7 +77,11 @@ Feedback laws (``law=``, never replacing the paper's silently):
   arrival, re-anchoring is skipped and the rest of the edge tracks the kept cubic with
   feedback on top (``hold_feedback``): the PD of law ``"pd"`` before an interior waypoint, a
   PD on the torso angle alone before a touchdown (``hold_torso_omega``), so the push's error
-  is fed back rather than left to grow under a feed-forward acceleration.
+  is fed back rather than left to grow under a feed-forward acceleration.  For ``lift_time``
+  s after each touchdown a trailing foot that comes back down below ``lift_clearance`` is
+  lifted by the swing knee (:class:`gbmpc.realtime.lift.SwingLift`, on top of the reference,
+  through the contact QP): after a late backward push the re-anchored cubics let it fall back
+  onto the ground ("trailing foot does not lift").
 
 The tracking (exact inverse dynamics or the contact QP) and the cubic are the real-time core
 (:mod:`gbmpc.realtime`: :class:`~gbmpc.realtime.dynamics.StanceDynamics` is the one
@@ -123,6 +127,7 @@ from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
 from gbmpc.realtime.cubic import CubicFitter
 from gbmpc.realtime.dynamics import StanceDynamics
 from gbmpc.realtime.edge_check import EdgeCheck
+from gbmpc.realtime.lift import SwingLift
 from gbmpc.replan import MeasuredStatePlanner, PlannerOptions
 
 __all__ = [
@@ -319,6 +324,13 @@ class GraphController:
         Law "mpc", ``hold_feedback`` on the edge into a touchdown: PD on the absolute torso
         angle alone, ``Kp = ω²``, ``Kd = 2 ω`` [rad/s] (critical damping), the legs' absolute
         angles kept on the cubic; 0 disables it (default 10 rad/s; 20 measured worse).
+    lift_clearance : float
+        Law "mpc": within ``lift_time`` [s] of a touchdown, while the swing ankle is less than
+        this height [m] above the stance ankle and moving down, the swing knee gets the
+        acceleration of :class:`gbmpc.realtime.lift.SwingLift` (a PD on the height, ω =
+        ``lift_omega`` [rad/s]) on top of the reference; 0 disables it (default 0.02 m).
+    lift_time, lift_omega : float
+        See ``lift_clearance`` (defaults 0.25 s, 20 rad/s; ``lift_omega`` > 0).
     policy : EdgePolicy, optional
         Source of the subgraph (default: the graph's offline table, :class:`TablePolicy`).
     schedule : sequence of (steps, motion), optional
@@ -349,6 +361,9 @@ class GraphController:
         reanchor_skip_window: float = 0.12,
         hold_feedback: bool = True,
         hold_torso_omega: float = 10.0,
+        lift_clearance: float = 0.02,
+        lift_time: float = 0.25,
+        lift_omega: float = 20.0,
         policy: EdgePolicy | None = None,
         schedule=(),
         x0=None,
@@ -410,6 +425,12 @@ class GraphController:
         w = _positive(hold_torso_omega, "hold_torso_omega", allow_zero=True)
         self.hold_torso_omega = w
         self._torso_kp, self._torso_kd = w * w, 2.0 * w
+        self.lift_clearance = _positive(lift_clearance, "lift_clearance", allow_zero=True)
+        self.lift_time = _positive(lift_time, "lift_time", allow_zero=True)
+        self.lift_omega = _positive(lift_omega, "lift_omega")
+        on = law == "mpc" and self.lift_clearance > 0.0 and self.lift_time > 0.0
+        self._lift = SwingLift(biped, self.lift_clearance, self.lift_omega) if on else None
+        self._t_touch = -math.inf  # the last touchdown (the lift's window)
         self._planner = MeasuredStatePlanner(graph, biped, planner) if law == "mpc" else None
         if self._planner is not None:  # the one-cubic check of re-anchors and edge starts
             o = self._planner.options
@@ -664,6 +685,7 @@ class GraphController:
         self._t0 = t0
         self._t_last = math.nan
         self._t_replan = t0  # the first edge is checked at its start; in-edge re-plans later
+        self._t_touch = -math.inf
         self._apply_schedule()
         if self._pending is not None:
             self._motion, self._pending = self._pending, None
@@ -965,6 +987,13 @@ class GraphController:
             np.dot(tv, seg.Cp, out=self._vpin)
             if seg.hold:
                 self._hold(seg, tau, x)
+            if self._lift is not None and 0.0 <= t - self._t_touch < self.lift_time:
+                acc = self._lift.knee_acceleration(seg.mode, x)
+                if acc:
+                    e = self._e2
+                    e.fill(0.0)
+                    e[self._lift.knee_index(seg.mode)] = acc
+                    self._vpin += self._dyn.to_pin(seg.mode, e, self._e)
             u = self._input_pin(seg.mode, x)
             if (
                 self._planner is not None
@@ -1008,6 +1037,7 @@ class GraphController:
         seg = self._segs[-1] if self._segs else None
         step_motion = self._motion  # the step that ends here was taken under this motion
         self._steps += 1
+        self._t_touch = t
         self._apply_schedule()
         switch = self._pending is not None and self._pending != self._motion
         if switch:  # the touchdown is a waypoint: a requested motion takes effect here

@@ -56,7 +56,9 @@ class PlannerOptions:
     Attributes
     ----------
     h_grid : tuple of float
-        Arrival times [s] tried for every candidate, each in (0, 3].
+        Arrival times [s] tried for every candidate, each in (0, 3]; by default 21, 10 ms
+        apart up to 0.13 s (after a push the valid arrivals are narrow windows: the earlier
+        11-point grid missed the one that saves +13 N s at 70 % of a fast step on MuJoCo).
     nodes : int
         Gauss–Legendre nodes of the effort integral, 1..16.
     normal_min : float
@@ -69,7 +71,10 @@ class PlannerOptions:
         Refine h of the best target by golden section on [h/1.3, 1.3 h].
     """
 
-    h_grid: tuple[float, ...] = (0.08, 0.11, 0.15, 0.2, 0.26, 0.33, 0.42, 0.53, 0.66, 0.82, 1.0)
+    h_grid: tuple[float, ...] = (
+        *(0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.13, 0.15, 0.17),
+        *(0.2, 0.23, 0.26, 0.3, 0.33, 0.42, 0.53, 0.66, 0.82, 1.0),
+    )
     nodes: int = 4
     normal_min: float = 30.0
     mu: float = 0.7
