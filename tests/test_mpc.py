@@ -13,11 +13,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from gbmpc.analysis.plant import make_plant
 from gbmpc.analysis.survival import Scenario, run_scenario
+from gbmpc.controller import GraphController
 from gbmpc.graph import GraphSpec, build_graph
 from gbmpc.model import Biped
 from gbmpc.realtime.contact_qp import ContactLimits
-from gbmpc.replan import MeasuredStatePlanner
+from gbmpc.replan import MeasuredStatePlanner, PlannerOptions
 from gbmpc.simulate import Push
 from gbmpc.transition import cubic, mode_invariance
 
@@ -58,10 +60,13 @@ def test_hold_feedback_catches_a_push_late_in_an_edge(graph):
     no re-plan is contact-valid, so re-anchoring is skipped.  Played open loop (no hold
     feedback) the kept cubic lets the push's torso rate grow: the torso pitches past 0.75 rad
     and the trailing foot does not lift at the next touchdown.  With the PD on the kept cubic
-    the robot walks 6 more steps with the torso below 0.75 rad (measured 0.87 vs 0.64)."""
+    the robot walks 6 more steps with the torso below 0.75 rad (measured 0.87 vs 0.64).  The
+    swing lift is off in both runs (it alone also saves the foot at this push)."""
     runs = {}
     for hold in (False, True):
-        traj, ctl, tp = _pushed(graph, "mpc", 10.0, 0.7, gait="fast", hold_feedback=hold)
+        traj, ctl, tp = _pushed(
+            graph, "mpc", 10.0, 0.7, gait="fast", hold_feedback=hold, lift_clearance=0.0
+        )
         assert ctl.summary()["reanchor_skips"] > 0  # the mechanism's precondition, both runs
         window = (traj.t > tp) & (traj.t < tp + 0.4)
         runs[hold] = (traj, float(traj.x[window, 0].max()))
@@ -88,6 +93,69 @@ def test_torso_hold_feedback_catches_a_backward_push_just_before_a_touchdown(gra
     assert not new.fell, new.failure_detail
     assert len(new.events) == 6
     assert all(e.impulse[1] > 0 for e in new.events)
+
+
+def _trailing_ankle_after(traj, t_touch, t0=0.02, t1=0.25):
+    """Swing-ankle heights [m] from t0 to t1 s after the touchdown at t_touch."""
+    m = (traj.t > t_touch + t0) & (traj.t < t_touch + t1)
+    return np.array(
+        [float(BIPED.swing_ankle_height(traj.x[i, :5], traj.mode[i])) for i in np.flatnonzero(m)]
+    )
+
+
+@pytest.mark.slow
+def test_swing_lift_keeps_the_trailing_foot_up_after_a_late_backward_push(graph):
+    """Fast gait, −16 N s at 90 % of a step: the foot lands late and long.  Without the lift
+    the trailing ankle rises ~1 cm and falls back onto the ground (the next touchdown comes
+    from behind: "trailing foot does not lift"); with it the ankle never comes back below
+    1 cm in the next 0.25 s and the robot walks 6 more steps."""
+    old, _, tp = _pushed(graph, "mpc", -16.0, 0.9, gait="fast", lift_clearance=0.0)
+    assert old.fell and old.failure == "trailing foot does not lift"
+    t_land = next(e.t for e in old.events if e.t > tp)
+    h = _trailing_ankle_after(old, t_land)
+    assert h.max() > 0.01 and h[np.argmax(h) :].min() < 1e-3  # up, then back on the ground
+    new, _, _ = _pushed(graph, "mpc", -16.0, 0.9, gait="fast")
+    assert not new.fell, new.failure_detail
+    assert len(new.events) == 6
+    assert next(e.t for e in new.events if e.t > tp) == pytest.approx(t_land, abs=1e-9)
+    h = _trailing_ankle_after(new, t_land)
+    assert h[np.argmax(h) :].min() > 0.01
+
+
+def _mujoco_pushed(graph, impulse, phase, gait, **controller):
+    """A run on MuJoCo started on ``gait``.a, pushed at ``phase`` of its second step."""
+    plant = make_plant("mujoco", BIPED)
+    i = int(np.flatnonzero(graph.names == f"{gait}.a")[0])
+    x0, m0 = graph.states[i], str(graph.modes[i])
+
+    def run(pushes=()):
+        ctl = GraphController(graph, BIPED, gait, "mpc", **controller)
+        ctl.reset(x0, m0)
+        tr = plant.simulate(ctl, x0, m0, 18.0, rate=1000.0, disturbances=pushes, max_impacts=6)
+        return tr, ctl
+
+    nominal, _ = run()
+    t1, t2 = nominal.events[0].t, nominal.events[1].t
+    tp = t1 + phase * (t2 - t1)
+    return (*run((Push(tp, impulse),)), tp)
+
+
+@pytest.mark.slow
+def test_the_finer_arrival_grid_finds_the_replan_that_saves_a_late_forward_push(graph):
+    """MuJoCo, fast gait, +13 N s at 70 % of a step: on the earlier 11-point grid of arrival
+    times no re-plan after the push is contact-valid (the valid arrivals lie between its
+    points), the kept edge lands long and MuJoCo's impact unloads both feet; the default
+    21-point grid finds one, and the robot walks 5 more steps."""
+    old_grid = PlannerOptions(
+        h_grid=(0.08, 0.11, 0.15, 0.2, 0.26, 0.33, 0.42, 0.53, 0.66, 0.82, 1.0)
+    )
+    old, ctl_old, tp = _mujoco_pushed(graph, 13.0, 0.7, "fast", planner=old_grid)
+    assert old.fell and old.failure == "no foot on the ground"
+    assert not any(d.event == "replan" and d.t > tp for d in ctl_old.log)
+    new, ctl_new, _ = _mujoco_pushed(graph, 13.0, 0.7, "fast")
+    assert not new.fell, new.failure_detail
+    assert sum(1 for e in new.events if e.t > tp) >= 5
+    assert any(d.event == "replan" and d.t > tp for d in ctl_new.log)
 
 
 def test_the_qp_keeps_the_cop_inside_its_margin_at_every_tick(graph):
