@@ -164,11 +164,12 @@ def test_dense_graph_keeps_the_paper_run_and_catches_a_push_the_paper_graph_does
     paper's run is the same (touchdowns to 1e-9 s, law mpc), and a 13 N s forward push at 70 %
     of a slow step, which the paper graph's mpc without hold feedback does not survive (the
     trailing foot does not lift at the next touchdown), is survived with the extra waypoints to
-    land on.  (With hold feedback the paper graph survives it too: the two levers are measured
-    on/off separately, hold feedback in tests/test_mpc.py.)"""
+    land on.  (With hold feedback, or with the swing lift, the paper graph survives it too: the
+    levers are measured on/off separately, those two in tests/test_mpc.py; both are off here,
+    with the 11-point arrival grid the claim was measured with.)"""
     from gbmpc.analysis.plant import make_plant
     from gbmpc.analysis.robustness import RobustnessConfig, law_factory, push_map
-    from gbmpc.replan import MeasuredStatePlanner
+    from gbmpc.replan import MeasuredStatePlanner, PlannerOptions
 
     dense = build_graph(GraphSpec.from_toml(ROOT / "configs" / "paper_dense.toml"), BIPED)
     assert dense.check().ok
@@ -183,8 +184,10 @@ def test_dense_graph_keeps_the_paper_run_and_catches_a_push_the_paper_graph_does
     np.testing.assert_allclose([e.t for e in b.events], [e.t for e in a.events], atol=1e-9)
     cfg = RobustnessConfig(gaits=("slow",), phases=(0.7,), grid_step=13.0, grid_cap=13.0)
     plant = make_plant("sim", BIPED)
+    grid = PlannerOptions(h_grid=(0.08, 0.11, 0.15, 0.2, 0.26, 0.33, 0.42, 0.53, 0.66, 0.82, 1.0))
+    off = {"hold_feedback": False, "lift_clearance": 0.0, "planner": grid}
     res = {
-        name: push_map(g, law_factory(g, BIPED, "mpc", hold_feedback=False), plant, cfg, 13.0)
+        name: push_map(g, law_factory(g, BIPED, "mpc", **off), plant, cfg, 13.0)
         for name, g in (("paper", graph), ("dense", dense))
     }
     assert res["paper"]["push"]["slow"]["70"]["fwd"] == 0.0
