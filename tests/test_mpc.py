@@ -145,10 +145,9 @@ def test_the_finer_arrival_grid_finds_the_replan_that_saves_a_late_forward_push(
     """MuJoCo, fast gait, +13 N s at 70 % of a step: on the earlier 11-point grid of arrival
     times no re-plan after the push is contact-valid (the valid arrivals lie between its
     points), the kept edge lands long and MuJoCo's impact unloads both feet; the default
-    21-point grid finds one, and the robot walks 5 more steps."""
-    old_grid = PlannerOptions(
-        h_grid=(0.08, 0.11, 0.15, 0.2, 0.26, 0.33, 0.42, 0.53, 0.66, 0.82, 1.0)
-    )
+    21-point grid of re-plans inside an edge finds one, and the robot walks 5 more steps."""
+    assert len(PlannerOptions().h_grid) == 11 and len(PlannerOptions().h_grid_inside) == 21
+    old_grid = PlannerOptions(h_grid_inside=PlannerOptions().h_grid)  # 11 points everywhere
     old, ctl_old, tp = _mujoco_pushed(graph, 13.0, 0.7, "fast", planner=old_grid)
     assert old.fell and old.failure == "no foot on the ground"
     assert not any(d.event == "replan" and d.t > tp for d in ctl_old.log)

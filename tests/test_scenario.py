@@ -184,7 +184,7 @@ def test_dense_graph_keeps_the_paper_run_and_catches_a_push_the_paper_graph_does
     np.testing.assert_allclose([e.t for e in b.events], [e.t for e in a.events], atol=1e-9)
     cfg = RobustnessConfig(gaits=("slow",), phases=(0.7,), grid_step=13.0, grid_cap=13.0)
     plant = make_plant("sim", BIPED)
-    grid = PlannerOptions(h_grid=(0.08, 0.11, 0.15, 0.2, 0.26, 0.33, 0.42, 0.53, 0.66, 0.82, 1.0))
+    grid = PlannerOptions(h_grid_inside=PlannerOptions().h_grid)
     off = {"hold_feedback": False, "lift_clearance": 0.0, "planner": grid}
     res = {
         name: push_map(g, law_factory(g, BIPED, "mpc", **off), plant, cfg, 13.0)

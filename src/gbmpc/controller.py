@@ -758,7 +758,7 @@ class GraphController:
             detail = f"re-timed ({t - t_plan:.3g} s late)"
         if self._planner is not None and not self._plan_valid(x, node, dst, t1 - t):
             if self._replan(
-                t, x, node, f"{event}: edge to {dst} not valid from the measured state"
+                t, x, node, f"{event}: edge to {dst} not valid from the measured state", False
             ):
                 return
         K = self._fit(x, self._X[dst], t1 - t)
@@ -795,11 +795,14 @@ class GraphController:
         self.decision_times.append(time.perf_counter() - tic)
         return valid
 
-    def _replan(self, t: float, x: np.ndarray, node: int, reason: str) -> bool:
-        """Measured-state decision: new target and arrival from (t, x); False if none valid."""
+    def _replan(self, t: float, x: np.ndarray, node: int, reason: str, inside: bool) -> bool:
+        """Measured-state decision: new target and arrival from (t, x); False if none valid.
+
+        ``inside``: a re-plan inside an edge (the planner's ``h_grid_inside``).
+        """
         tic = time.perf_counter()
         mode = self._mode_of[node]
-        plan = self._planner.decide(x, mode, self._sub())
+        plan = self._planner.decide(x, mode, self._sub(), inside)
         self._t_replan = t
         if plan.node < 0:
             self.decision_times.append(time.perf_counter() - tic)
@@ -842,7 +845,7 @@ class GraphController:
                     # re-anchor after a push tip the foot), earlier re-anchor as usual (the
                     # swing leg needs it: without it a forward push makes the foot strike early)
                     if t - self._t_replan >= self.replan_min and self._replan(
-                        t, x, seg.src, "re-anchored cubic not contact-valid"
+                        t, x, seg.src, "re-anchored cubic not contact-valid", True
                     ):
                         continue
                     if seg.t1 - t < self.reanchor_skip_window:
@@ -1004,7 +1007,7 @@ class GraphController:
             ):
                 self._tick += 1
                 self._x[:] = x
-                if self._replan(t, self._x, seg.src, "contact limit active"):
+                if self._replan(t, self._x, seg.src, "contact limit active", True):
                     seg = self._segs[-1]  # starts now: v* = C0
                     self._vpin[:] = seg.Cp[0]
                     u = self._input_pin(seg.mode, x)

@@ -56,9 +56,15 @@ class PlannerOptions:
     Attributes
     ----------
     h_grid : tuple of float
-        Arrival times [s] tried for every candidate, each in (0, 3]; by default 21, 10 ms
-        apart up to 0.13 s (after a push the valid arrivals are narrow windows: the earlier
-        11-point grid missed the one that saves +13 N s at 70 % of a fast step on MuJoCo).
+        Arrival times [s] tried for every candidate at a waypoint or touchdown, each in
+        (0, 3].
+    h_grid_inside : tuple of float
+        The same for re-plans inside an edge (the contact QP active, a re-anchored cubic not
+        valid: after a disturbance), each in (0, 3]; by default 21, 10 ms apart up to 0.13 s.
+        After a push the valid arrivals are narrow windows (the 11-point grid missed the one
+        that saves +13 N s at 70 % of a fast step on MuJoCo); at a waypoint the measured
+        state is near the node, and the finer grid there trades speed for a marginal
+        predicted violation (measured: the speed ramp's 1.0 m/s phase at 0.942 m/s).
     nodes : int
         Gauss–Legendre nodes of the effort integral, 1..16.
     normal_min : float
@@ -71,7 +77,8 @@ class PlannerOptions:
         Refine h of the best target by golden section on [h/1.3, 1.3 h].
     """
 
-    h_grid: tuple[float, ...] = (
+    h_grid: tuple[float, ...] = (0.08, 0.11, 0.15, 0.2, 0.26, 0.33, 0.42, 0.53, 0.66, 0.82, 1.0)
+    h_grid_inside: tuple[float, ...] = (
         *(0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12, 0.13, 0.15, 0.17),
         *(0.2, 0.23, 0.26, 0.3, 0.33, 0.42, 0.53, 0.66, 0.82, 1.0),
     )
@@ -82,9 +89,10 @@ class PlannerOptions:
     refine: bool = False
 
     def __post_init__(self) -> None:
-        hg = self.h_grid
-        if not hg or not all(isinstance(h, (int, float)) and 0.0 < h <= 3.0 for h in hg):
-            raise ValueError(f"PlannerOptions.h_grid must be times in (0, 3] s, got {hg!r}")
+        for name in ("h_grid", "h_grid_inside"):
+            hg = getattr(self, name)
+            if not hg or not all(isinstance(h, (int, float)) and 0.0 < h <= 3.0 for h in hg):
+                raise ValueError(f"PlannerOptions.{name} must be times in (0, 3] s, got {hg!r}")
         if isinstance(self.nodes, bool) or not isinstance(self.nodes, int):
             raise ValueError(f"PlannerOptions.nodes must be an int in [1, 16], got {self.nodes!r}")
         if not 1 <= self.nodes <= 16:
@@ -156,6 +164,7 @@ class MeasuredStatePlanner:
         self.biped = biped
         self.options = options
         self._h = np.asarray(options.h_grid, dtype=float)
+        self._h_inside = np.asarray(options.h_grid_inside, dtype=float)
         xi, w = np.polynomial.legendre.leggauss(options.nodes)
         self._xi = np.concatenate([[-1.0], xi, [1.0]])  # quadrature nodes plus both ends
         self._w = np.concatenate([[0.0], w, [0.0]])
@@ -315,17 +324,19 @@ class MeasuredStatePlanner:
             J[keep], viol[keep] = self.evaluate(x, mode, sub, nodes[keep], h[keep])
         return J, viol
 
-    def decide(self, x, mode: str, sub: Subgraph) -> Plan:
+    def decide(self, x, mode: str, sub: Subgraph, inside: bool = False) -> Plan:
         """The best (target, arrival time) from the measured ``x`` (10,) in ``mode``.
 
-        ``sub`` is the active motion's subgraph (γ and the cost-to-go V).
+        ``sub`` is the active motion's subgraph (γ and the cost-to-go V); ``inside``: a
+        re-plan inside an edge (arrival times ``h_grid_inside``, else ``h_grid``).
         """
         self.calls += 1
         cand = self.candidates(sub, mode)
         if cand.size == 0:
             return Plan(-1, math.nan, math.inf, 0, 0, math.inf)
-        nodes = np.repeat(cand, self._h.size)
-        h = np.tile(self._h, cand.size)
+        grid = self._h_inside if inside else self._h
+        nodes = np.repeat(cand, grid.size)
+        h = np.tile(grid, cand.size)
         J, viol = self._screened(x, mode, sub, nodes, h)
         i, valid = self._best(x, mode, nodes, h, J, viol)
         nvalid = int(np.count_nonzero(viol == 0.0))
