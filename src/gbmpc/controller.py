@@ -106,8 +106,9 @@ beyond it).
 Hot path: ``update`` within an edge validates nothing (``reset`` did), does one affine
 evaluation of ``v*`` and one Pinocchio RNEA with preallocated buffers (the contact laws add
 one centre-of-mass pass, and on ticks where a limit is active one CRBA, one CoM Jacobian and
-one 5×5 DAQP solve), and returns an internal (6,) buffer that the next call overwrites;
-starting an edge allocates its segment record and a log entry.
+one 5×5 DAQP solve; law ``"mpc"`` for 0.25 s after a touchdown the swing lift's height test,
+a few trigonometric functions on Python floats), and returns an internal (6,) buffer that the
+next call overwrites; starting an edge allocates its segment record and a log entry.
 """
 
 from __future__ import annotations
