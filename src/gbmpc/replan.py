@@ -169,8 +169,6 @@ class MeasuredStatePlanner:
         self._xi = np.concatenate([[-1.0], xi, [1.0]])  # quadrature nodes plus both ends
         self._w = np.concatenate([[0.0], w, [0.0]])
         p = biped.params
-        self._toe = p.foot_toe - options.cop_margin
-        self._heel = -p.foot_heel + options.cop_margin
         self._mass = biped.total_mass
         self._g = p.gravity
         self._a = p.ankle_height
@@ -251,20 +249,10 @@ class MeasuredStatePlanner:
 
     def _violation(self, fx, fn, ma) -> np.ndarray:
         """Contact violation over the weight of stance wrenches (F_x, N, m_a), arrays [N, N m]:
-        the largest excess of N_min − N, |F_x| − μ N and the CoP rows (moments over the
-        admissible foot length), 0 where all hold."""
-        o = self.options
-        lf = self._toe - self._heel
-        viol = np.maximum.reduce(
-            [
-                o.normal_min - fn,
-                np.abs(fx) - o.mu * fn,
-                -(self._toe * fn + ma) / lf,
-                (ma + self._heel * fn) / lf,
-                np.zeros_like(fn),
-            ]
-        )
-        return viol / (self._mass * self._g)
+        the largest of the limit rows of :meth:`EdgeCheck.excess` (the one definition), 0
+        where all hold."""
+        rows = self._check.excess(fx, fn, ma)
+        return np.maximum.reduce([*rows, np.zeros_like(fn)]) / self._check.weight
 
     def invariant(self, x, mode: str, nodes, h) -> np.ndarray:
         """Certified mode invariance (k,) bool of the cubics from ``x`` to ``nodes`` in ``h``.

@@ -98,7 +98,8 @@ class EdgeCheck:
         self._toe = p.foot_toe - cop_margin
         self._heel = -p.foot_heel + cop_margin
         self._lf = self._toe - self._heel
-        self._weight = dynamics.mass * dynamics.gravity
+        #: the robot's weight [N], the scale of a contact violation
+        self.weight = dynamics.mass * dynamics.gravity
         # sample times as fractions of h: both ends and the Gauss-Legendre nodes (the planner's)
         xi, _ = np.polynomial.legendre.leggauss(nodes)
         c = 0.5 * (np.concatenate([[-1.0], xi, [1.0]]) + 1.0)
@@ -143,22 +144,32 @@ class EdgeCheck:
         S[n : 2 * n] *= 1.0 / h
         S[2 * n :] *= 1.0 / (h * h)
         dyn = self.dyn
-        nmin, mu, toe, heel, lf = self._nmin, self._mu, self._toe, self._heel, self._lf
+        excess = self.excess
         worst = 0.0
         for i in range(n):
             dyn.inverse_dynamics(mode, S[i], S[n + i], S[2 * n + i], wrench=True)
-            fx, fn, ma = dyn.wrench.tolist()
-            v = max(
-                nmin - fn,
-                abs(fx) - mu * fn,
-                -(toe * fn + ma) / lf,
-                (ma + heel * fn) / lf,
-            )
+            v = max(excess(dyn.fx, dyn.fn, dyn.ma))
             if v > worst:
                 worst = v
-                if worst / self._weight > stop:
+                if worst / self.weight > stop:
                     break
-        return worst / self._weight
+        return worst / self.weight
+
+    def excess(self, fx, fn, ma) -> tuple:
+        """The four limit rows of a stance wrench, > 0 where violated [N]: ``N_min − N``,
+        ``|F_x| − μ N`` and the CoP rows as moments over the admissible foot length.
+
+        ``fx``, ``fn`` [N] and ``ma`` [N m] are floats or arrays of one shape (the planner's
+        batched evaluation uses the same rows); the violation is their largest positive value
+        over :attr:`weight`.
+        """
+        lf = self._lf
+        return (
+            self._nmin - fn,
+            abs(fx) - self._mu * fn,
+            -(self._toe * fn + ma) / lf,
+            (ma + self._heel * fn) / lf,
+        )
 
     # ------------------------------------------------------------------ mode invariance
     def invariant(self, A: np.ndarray, h: float, mode: str, pre_impact_end: bool) -> bool:
