@@ -127,7 +127,6 @@ from gbmpc.policy import EdgePolicy, TablePolicy
 from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
 from gbmpc.realtime.cubic import CubicFitter
 from gbmpc.realtime.dynamics import StanceDynamics
-from gbmpc.realtime.edge_check import EdgeCheck
 from gbmpc.realtime.lift import SwingLift
 from gbmpc.replan import MeasuredStatePlanner, PlannerOptions
 
@@ -434,9 +433,7 @@ class GraphController:
         self._t_touch = -math.inf  # the last touchdown (the lift's window)
         self._planner = MeasuredStatePlanner(graph, biped, planner) if law == "mpc" else None
         if self._planner is not None:  # the one-cubic check of re-anchors and edge starts
-            o = self._planner.options
-            dyn = StanceDynamics(biped)  # its own Data and buffers
-            self._check = EdgeCheck(dyn, o.normal_min, o.mu, o.cop_margin, o.nodes)
+            self._check = self._planner.check  # the planner's limits; calls never interleave
             self._Kc = np.zeros((6, 5))
         self._t_replan = -math.inf
         if policy is None:

@@ -177,9 +177,11 @@ class MeasuredStatePlanner:
         self._ankle_x = (pl[0][:, 0].copy(), pl[1][:, 0].copy())
         self._pre = graph.kinds == "pre_impact"
         # the start sample of every candidate from one wrench map (see decide), and the
-        # one-cubic certificate for the cheapest candidate
+        # one-cubic check under these options (the cheapest candidate's certificate here; the
+        # controller's check of re-anchors and edge starts)
         self._dyn = StanceDynamics(biped)
-        self._check = EdgeCheck(
+        #: :class:`EdgeCheck` with these options' contact limits and samples
+        self.check = EdgeCheck(
             self._dyn, options.normal_min, options.mu, options.cop_margin, options.nodes
         )
         self._zero = np.zeros(5)
@@ -251,8 +253,8 @@ class MeasuredStatePlanner:
         """Contact violation over the weight of stance wrenches (F_x, N, m_a), arrays [N, N m]:
         the largest of the limit rows of :meth:`EdgeCheck.excess` (the one definition), 0
         where all hold."""
-        rows = self._check.excess(fx, fn, ma)
-        return np.maximum.reduce([*rows, np.zeros_like(fn)]) / self._check.weight
+        rows = self.check.excess(fx, fn, ma)
+        return np.maximum.reduce([*rows, np.zeros_like(fn)]) / self.check.weight
 
     def invariant(self, x, mode: str, nodes, h) -> np.ndarray:
         """Certified mode invariance (k,) bool of the cubics from ``x`` to ``nodes`` in ``h``.
@@ -287,7 +289,7 @@ class MeasuredStatePlanner:
         A = hermite_coefficients_unchecked(
             x[None], self.graph.states[nodes[i : i + 1]], h[i : i + 1]
         )
-        if self._check.invariant(A[0], float(h[i]), mode, bool(self._pre[nodes[i]])):
+        if self.check.invariant(A[0], float(h[i]), mode, bool(self._pre[nodes[i]])):
             return i, True
         idx = order[1:]
         if idx.size:
