@@ -3,8 +3,10 @@
 Mode invariance: the same verdicts as the batched certificate
 (:func:`gbmpc.transition.mode_invariance_ok_unchecked`) on random edges from perturbed graph
 states, with and without subdivision, and every certified edge's swing ankle above the ground
-on a dense grid of the biped's own kinematics.  Contact: the planner's batched violation
-(generated kernels) against this check's (Pinocchio inverse dynamics).
+on a dense grid of the biped's own kinematics.  Contact: the compiled closed-form stance
+wrench against Pinocchio's (RNEA and centre of mass, through StanceDynamics) at 1e-12 on
+several robots, against statics (at rest the CoP is under the centre of mass), and the
+check's violation against the planner's batched one (generated kernels).
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ import numpy as np
 import pytest
 
 from gbmpc.graph import GraphSpec, build_graph
-from gbmpc.model import Biped
+from gbmpc.model import Biped, BipedParams
+from gbmpc.realtime import _compiled
 from gbmpc.realtime.dynamics import StanceDynamics
 from gbmpc.realtime.edge_check import EdgeCheck
 from gbmpc.replan import MeasuredStatePlanner
@@ -103,8 +106,86 @@ def test_certified_edges_keep_the_swing_ankle_above_the_ground(graph):
     assert n_ok >= 50
 
 
+ROBOTS = [
+    BipedParams(),
+    BipedParams(ankle_height=0.07, foot_toe=0.2, foot_heel=0.05),
+    BipedParams(
+        m_body=31.0, m_thigh=6.5, m_shank=3.2, l_body=0.7, l_thigh=0.45, l_shank=0.38,
+        c_body=0.35, c_thigh=0.42, c_shank=0.61, I_body=1.9, I_thigh=0.21, I_shank=0.05,
+        ankle_height=0.04, gravity=9.7,
+    ),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("params", ROBOTS, ids=["paper", "ankle_height", "asymmetric"])
+def test_compiled_wrench_equals_pinocchio(params):
+    """(F_x, N, m_a) of the closed form (momentum balance about the stance ankle) equal
+    Pinocchio's RNEA + centre-of-mass acceleration at 1e-12, both modes, random states."""
+    biped = Biped(params)
+    dyn, chk = StanceDynamics(biped), EdgeCheck(StanceDynamics(biped), 10.0, 0.8, 0.01)
+    rng = np.random.default_rng(11)
+    w = np.zeros(3)
+    worst = 0.0
+    for _ in range(300):
+        q = rng.uniform(-1.2, 1.2, 5)
+        qd, v = rng.normal(0.0, 3.0, 5), rng.normal(0.0, 40.0, 5)
+        for mode in ("L", "R"):
+            dyn.inverse_dynamics(mode, q, qd, v, wrench=True)
+            _compiled.wrench(chk._p, q, qd, v, mode == "L", w)
+            scale = biped.total_mass * params.gravity + np.abs(dyn.wrench).max()
+            worst = max(worst, np.abs(w - dyn.wrench).max() / scale)
+    assert worst < 1e-12
+
+
+@pytest.mark.parametrize("params", ROBOTS, ids=["paper", "ankle_height", "asymmetric"])
+def test_compiled_wrench_at_rest_is_statics(params):
+    """At rest (q̇ = q̈ = 0): N is the weight, F_x = 0, and the CoP (−m_a / N forward of the
+    ankle) is the centre of mass's horizontal position over the stance ankle."""
+    biped = Biped(params)
+    chk = EdgeCheck(StanceDynamics(biped), 10.0, 0.8, 0.01)
+    rng = np.random.default_rng(12)
+    w, zero = np.zeros(3), np.zeros(5)
+    for _ in range(50):
+        q = rng.uniform(-0.8, 0.8, 5)
+        for mode, side in (("L", 0), ("R", 1)):
+            _compiled.wrench(chk._p, q, zero, zero, mode == "L", w)
+            com_x = biped.com_position(q)[0] - biped.ankle_positions(q)[side][0]
+            weight = biped.total_mass * params.gravity
+            assert w[0] == pytest.approx(0.0, abs=1e-9)
+            assert w[1] == pytest.approx(weight, rel=1e-12)
+            assert -w[2] / w[1] == pytest.approx(com_x, rel=1e-9, abs=1e-12)
+
+
+def test_kernel_parameter_vector_follows_its_names():
+    """Every entry of the check's parameter vector is the quantity its name says."""
+    p = BIPED.params
+    chk = EdgeCheck(StanceDynamics(BIPED), 30.0, 0.7, 0.01, samples=12, max_depth=5)
+    named = dict(zip(_compiled.PARAMS, chk._p.tolist(), strict=True))
+    assert named["I_thigh"] == p.inertia("thigh") and named["g"] == p.gravity
+    assert named["normal_min"] == 30.0 and named["mu"] == 0.7
+    assert named["toe"] == pytest.approx(p.foot_toe - 0.01)
+    assert named["heel"] == pytest.approx(-p.foot_heel + 0.01)
+    assert named["weight"] == pytest.approx(BIPED.total_mass * p.gravity)
+    assert (named["length_0"], named["length_1"]) == (p.l_thigh, p.l_shank)
+    assert (named["samples"], named["max_depth"]) == (12, 5)
+
+
+def test_valid_is_contact_and_invariance(graph):
+    """The fused check (one compiled call) is ``contact_violation <= tol and invariant``, with
+    both outcomes represented."""
+    chk = _check()
+    seen = set()
+    for x0, x1, h, mode, pre, _ in _cases(graph, 300, seed=9, noise=(0.01, 0.1)):
+        A = _coeffs(x0, x1, h)
+        for tol in (0.0, 0.05):
+            ref = chk.contact_violation(A, h, mode, tol) <= tol and chk.invariant(A, h, mode, pre)
+            assert chk.valid(A, h, mode, pre, tol) == ref
+            seen.add(ref)
+    assert seen == {True, False}
+
+
 def test_contact_violation_equals_the_planners(graph):
-    """The violation from Pinocchio's inverse dynamics at the planner's samples equals the
+    """The violation from the compiled stance wrench at the planner's samples equals the
     planner's from the generated kernels; the early exit keeps the yes/no answer."""
     planner = MeasuredStatePlanner(graph, BIPED)
     sub = graph.subgraphs["slow"]

@@ -476,6 +476,16 @@ class GraphController:
         """Coefficients (6, 5) of the cubic from x0 to x1 in h s (a new array per segment)."""
         return self._fitter.fit(x0, x1, h, np.empty((6, 5)))
 
+    def _fitted(self, x0: np.ndarray, dst: int, h: float) -> np.ndarray:
+        """``_fit(x0, X[dst], h)``: law "mpc" copies the cubic its check just fitted.
+
+        Called right after :meth:`_plan_valid` with the same arguments (an edge start or a
+        re-anchor), whatever its verdict; nothing else writes that buffer.
+        """
+        if self._planner is not None:
+            return self._Kc.copy()
+        return self._fit(x0, self._X[dst], h)
+
     def _sub(self):
         """The active motion's subgraph, from the edge policy."""
         return self.policy.subgraph(self._motion, self._tick)
@@ -759,7 +769,7 @@ class GraphController:
                 t, x, node, f"{event}: edge to {dst} not valid from the measured state", False
             ):
                 return
-        K = self._fit(x, self._X[dst], t1 - t)
+        K = self._fitted(x, dst, t1 - t)
         self._push(
             _Segment(
                 t,
@@ -784,11 +794,9 @@ class GraphController:
         accepted as valid.
         """
         tic = time.perf_counter()
-        mode = self._mode_of[node]
-        chk = self._check
         A = self._fitter.fit(x, self._X[dst], h, self._Kc)[:4]
-        valid = chk.contact_violation(A, h, mode, tol) <= tol and chk.invariant(
-            A, h, mode, self._kind_of[dst] == "pre_impact"
+        valid = self._check.valid(
+            A, h, self._mode_of[node], self._kind_of[dst] == "pre_impact", tol
         )
         self.decision_times.append(time.perf_counter() - tic)
         return valid
@@ -855,7 +863,7 @@ class GraphController:
                                 seg.hold = 2
                         self._reanchor_skips += 1
                         continue
-                K = self._fit(x, self._X[seg.dst], seg.t1 - t)
+                K = self._fitted(x, seg.dst, seg.t1 - t)
                 self._push(
                     _Segment(
                         t,
