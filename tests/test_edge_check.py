@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from gbmpc.graph import GraphSpec, build_graph
-from gbmpc.model import Biped, BipedParams
+from gbmpc.model import MIRROR_INDEX, Biped, BipedParams
 from gbmpc.realtime import _compiled
 from gbmpc.realtime.dynamics import StanceDynamics
 from gbmpc.realtime.edge_check import EdgeCheck
@@ -135,6 +135,19 @@ def test_compiled_wrench_equals_pinocchio(params):
             scale = biped.total_mass * params.gravity + np.abs(dyn.wrench).max()
             worst = max(worst, np.abs(w - dyn.wrench).max() / scale)
     assert worst < 1e-12
+
+
+def test_compiled_wrench_is_mirror_symmetric():
+    """Mode R of the mirrored state (legs swapped) has the wrench of mode L of the state."""
+    chk = EdgeCheck(StanceDynamics(BIPED), 10.0, 0.8, 0.01)
+    rng = np.random.default_rng(13)
+    idx = list(MIRROR_INDEX)
+    wl, wr = np.zeros(3), np.zeros(3)
+    for _ in range(100):
+        q, qd, v = rng.uniform(-1.0, 1.0, 5), rng.normal(0.0, 3.0, 5), rng.normal(0.0, 30.0, 5)
+        _compiled.wrench(chk._p, q, qd, v, True, wl)
+        _compiled.wrench(chk._p, q[idx], qd[idx], v[idx], False, wr)
+        np.testing.assert_allclose(wr, wl, rtol=1e-12, atol=1e-9)
 
 
 @pytest.mark.parametrize("params", ROBOTS, ids=["paper", "ankle_height", "asymmetric"])
