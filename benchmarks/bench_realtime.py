@@ -24,6 +24,8 @@ Run::
 
     .venv/bin/python benchmarks/bench_realtime.py            # full scenario (3 steps per phase)
     .venv/bin/python benchmarks/bench_realtime.py --quick    # 1 step per phase, no jit
+    .venv/bin/python benchmarks/bench_realtime.py --repeat 5 # + the graph controller 5 times:
+                                                             #   the spread of its p99 ("repeat")
 
 Writes ``benchmarks/results/realtime.json`` and ``benchmarks/results/realtime.md``
 (``realtime_mujoco.*`` with ``--plant mujoco``: the same run on MuJoCo's rigid contact).
@@ -37,6 +39,7 @@ import argparse
 import json
 import os
 import platform
+import tempfile
 import time
 import traceback
 from pathlib import Path
@@ -213,6 +216,34 @@ def run_one(name, kind, ctl, biped, x0, mode0, args, t_final) -> dict:
     return out
 
 
+def _repeat(first: dict, graph, biped, x0, mode0, args, t_final) -> dict:
+    """The graph controller's timing over ``args.repeat`` runs (the first one included).
+
+    The tail of in-loop timings moves with the machine from run to run (cold caches, other
+    tenants); the spread of the p99 over repeated identical runs says how far one run's p99
+    can be trusted.
+    """
+    from gbmpc.controller import GraphController
+
+    runs = [first]
+    for _ in range(args.repeat - 1):
+        ctl = GraphController(graph, biped, "stand", args.law)
+        ctl.reset(x0, mode0)
+        runs.append(run_one("graph", "graph", ctl, biped, x0, mode0, args, t_final))
+    out: dict = {"runs": len(runs)}
+    for key, stat in (
+        ("update_p99_us", ("update_us", "p99")),
+        ("update_median_us", ("update_us", "median")),
+        ("tracking_p99_us", ("tracking_update_us", "p99")),
+        ("decision_median_us", ("decision_us", "median")),
+        ("decision_p99_us", ("decision_us", "p99")),
+    ):
+        vals = [r[stat[0]][stat[1]] for r in runs]
+        out[key] = vals
+        out[key.replace("_us", "_median_of_runs_us")] = float(np.median(vals))
+    return out
+
+
 # ----------------------------------------------------------------------------- setup
 def load_graph(path: Path | None, config: Path, notes: list):
     from gbmpc.graph import Graph, GraphSpec, build_graph
@@ -335,6 +366,18 @@ def markdown(res: dict) -> str:
         for k, v in res["ratios"].items():
             lines.append(f"- `{k}`: {fmt(v, 0)}×" if v is not None else f"- `{k}`: —")
         lines.append("")
+    for name, r in res["controllers"].items():
+        rp = r.get("repeat") if "error" not in r else None
+        if rp:
+            p99 = rp["update_p99_us"]
+            lines.append(
+                f"- {name} over {rp['runs']} identical runs: all-ticks p99 "
+                f"{fmt(rp['update_p99_median_of_runs_us'])} µs median of runs "
+                f"({fmt(min(p99))}–{fmt(max(p99))}), ticks without a decision p99 "
+                f"{fmt(min(rp['tracking_p99_us']))}–{fmt(max(rp['tracking_p99_us']))} µs, "
+                f"decision median {fmt(min(rp['decision_median_us']))}–"
+                f"{fmt(max(rp['decision_median_us']))} µs."
+            )
     for n in res.get("notes", []):
         lines.append(f"- {n}")
     la = res.get("machine", {}).get("load_avg_at_start")
@@ -344,6 +387,20 @@ def markdown(res: dict) -> str:
             f"{', '.join(f'{v:.2f}' for v in la)} (shared machine: times are indicative)."
         )
     return "\n".join(lines) + "\n"
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same directory."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
 
 
 def main(argv=None) -> int:
@@ -369,7 +426,15 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--plant", default="sim", choices=("sim", "mujoco"), help="hybrid or MuJoCo")
     ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="run the graph controller this many times and report the spread of its timings",
+    )
     args = ap.parse_args(argv)
+    if not 1 <= args.repeat <= 100:
+        ap.error(f"--repeat must be in [1, 100], got {args.repeat}")
     args.sequence = ("slow", "fast", "slow", "stand")
     if args.quick:
         args.steps_per_phase = 1
@@ -434,6 +499,10 @@ def main(argv=None) -> int:
                     ctl = OnlineDPController(graph, biped, "stand", args.law)
                 ctl.reset(x0, mode0)
                 res["controllers"][name] = run_one(name, name, ctl, biped, x0, mode0, args, t_final)
+                if name == "graph" and args.repeat > 1:
+                    res["controllers"][name]["repeat"] = _repeat(
+                        res["controllers"][name], graph, biped, x0, mode0, args, t_final
+                    )
             else:
                 from gbmpc.baselines.nmpc import NMPCController, NMPCOptions
 
@@ -497,9 +566,9 @@ def main(argv=None) -> int:
     )
     args.out.mkdir(parents=True, exist_ok=True)
     stem = "realtime_mujoco" if args.plant == "mujoco" else "realtime"
-    (args.out / f"{stem}.json").write_text(json.dumps(res, indent=1, default=str) + "\n")
+    _write_atomic(args.out / f"{stem}.json", json.dumps(res, indent=1, default=str) + "\n")
     md = markdown(res)
-    (args.out / f"{stem}.md").write_text(md)
+    _write_atomic(args.out / f"{stem}.md", md)
     print(md)
     return 0
 
