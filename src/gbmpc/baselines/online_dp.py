@@ -45,7 +45,8 @@ class OnlineDPPolicy:
         if not isinstance(graph, Graph):
             raise ValueError(f"graph must be a gbmpc.graph.Graph, got {type(graph).__name__}")
         self._specs = {
-            name: (float(sg.gamma), int(sg.N), str(sg.cost)) for name, sg in graph.subgraphs.items()
+            name: (float(sg.gamma), int(sg.N), str(sg.cost), sg.horizon)
+            for name, sg in graph.subgraphs.items()
         }
         self._sorted = SortedEdges(graph.edges, graph.n_nodes)
         self._edges = graph.edges
@@ -61,10 +62,17 @@ class OnlineDPPolicy:
         key = (motion, tick)
         if key == self._cache_key:
             return self._cache
-        gamma, N, cost = self._specs[motion]
+        gamma, N, cost, horizon = self._specs[motion]
         t0 = time.perf_counter()
         sg = solve_dp(
-            self._edges, self._n, gamma, N, cost, keep_policy=False, sorted_edges=self._sorted
+            self._edges,
+            self._n,
+            gamma,
+            N,
+            cost,
+            keep_policy=False,
+            sorted_edges=self._sorted,
+            horizon=horizon,
         )
         self.dp_times.append(time.perf_counter() - t0)
         self._cache_key, self._cache = key, sg

@@ -14,7 +14,7 @@ Public names:
 
 from gbmpc.graph.build import build_edges, build_graph, candidate_edges
 from gbmpc.graph.checks import CheckReport, GraphCheckError, MotionReport, SwitchReport, check_graph
-from gbmpc.graph.dp import PathResult, SortedEdges, Subgraph, solve_dp
+from gbmpc.graph.dp import HORIZONS, PathResult, SortedEdges, Subgraph, solve_dp
 from gbmpc.graph.edges import KINDS, EdgeSet, check_impact_structure
 from gbmpc.graph.io import (
     GAIT_SCHEMA,
@@ -34,6 +34,7 @@ __all__ = [
     "check_impact_structure",
     "SortedEdges",
     "Subgraph",
+    "HORIZONS",
     "PathResult",
     "solve_dp",
     "Graph",

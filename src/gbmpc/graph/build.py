@@ -304,6 +304,7 @@ def build_graph(
             speed_weight=m.speed_weight or 0.0,
             time_weight=m.time_weight or 0.0,
             distance_weight=m.distance_weight or 0.0,
+            horizon=m.horizon or "edges",
         )
         for m in spec.motions
     }

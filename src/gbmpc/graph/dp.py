@@ -20,7 +20,10 @@ import numpy as np
 
 from gbmpc.graph.edges import EdgeSet
 
-__all__ = ["Subgraph", "SortedEdges", "solve_dp", "PathResult"]
+#: What the DP horizon N counts (:func:`solve_dp`).
+HORIZONS = ("edges", "steps")
+
+__all__ = ["HORIZONS", "Subgraph", "SortedEdges", "solve_dp", "PathResult"]
 
 
 @dataclass(frozen=True)
@@ -102,6 +105,9 @@ class Subgraph:
         Price of time β: the weights gain ``β h_e``.
     distance_weight : float
         λ of the L1 tracking term ``λ |Pr_e - v* h_e|``.
+    horizon : {"edges", "steps"}
+        What N counts (:func:`solve_dp`): edges (the paper's recursion (18)) or steps, i.e.
+        impact edges (the edges between two touchdowns do not use up the horizon).
     """
 
     gamma: float
@@ -115,8 +121,11 @@ class Subgraph:
     speed_weight: float = 0.0
     time_weight: float = 0.0
     distance_weight: float = 0.0
+    horizon: str = "edges"
 
     def __post_init__(self) -> None:
+        if self.horizon not in HORIZONS:
+            raise ValueError(f"Subgraph.horizon must be one of {HORIZONS}, got {self.horizon!r}")
         fe = np.asarray(self.first_edge, dtype=np.int32)
         J = np.asarray(self.cost_to_go, dtype=np.float64)
         if fe.ndim != 1 or J.shape != fe.shape:
@@ -179,6 +188,7 @@ class Subgraph:
             self.speed_weight,
             self.time_weight,
             self.distance_weight,
+            self.horizon,
         )
 
     def _need_edges(self) -> EdgeSet:
@@ -211,7 +221,8 @@ class Subgraph:
         """The N-step optimal path from ``node`` (its first ``steps`` edges, default N).
 
         Uses the stored per-stage argmin ``policy``.  Its cost (all N steps) equals
-        ``cost_to_go[node]``.
+        ``cost_to_go[node]``.  With ``horizon == "steps"``, ``steps`` counts impact edges: the
+        path runs to the end of its ``steps``-th impact edge.
 
         Raises
         ------
@@ -233,11 +244,23 @@ class Subgraph:
         nodes = [node]
         eidx = []
         x = node
-        for s in range(steps):
-            e = int(self.policy[self.N - 1 - s, x])
-            eidx.append(e)
-            x = int(E.dst[e])
-            nodes.append(x)
+        if self.horizon == "edges":
+            for s in range(steps):
+                e = int(self.policy[self.N - 1 - s, x])
+                eidx.append(e)
+                x = int(E.dst[e])
+                nodes.append(x)
+        else:  # steps: the stage advances on impact edges only (at most n edges per stage)
+            stage = self.N
+            while stage > self.N - steps:
+                if len(eidx) > (self.N + 1) * (self.n_nodes + 1):
+                    raise RuntimeError("path did not reach its impacts (corrupt policy)")
+                e = int(self.policy[stage - 1, x])
+                eidx.append(e)
+                x = int(E.dst[e])
+                nodes.append(x)
+                if E.is_impact[e]:
+                    stage -= 1
         eidx_a = np.asarray(eidx, dtype=np.int64)
         return PathResult(np.asarray(nodes, np.int64), eidx_a, float(w[eidx_a].sum()))
 
@@ -281,6 +304,7 @@ def solve_dp(
     speed_weight: float = 0.0,
     time_weight: float = 0.0,
     distance_weight: float = 0.0,
+    horizon: str = "edges",
 ) -> Subgraph:
     """Solve the DP (18) for horizon ``N`` and return the subgraph of γ.
 
@@ -307,6 +331,14 @@ def solve_dp(
         A speed motion: the weights gain ``time_weight * h_e``,
         ``speed_weight * (Pr_e - speed * h_e)^2`` and ``distance_weight * |Pr_e - speed h_e|``;
         ``speed`` is also the motion's commanded speed (for ``GraphController.set_speed``).
+    horizon : {"edges", "steps"}
+        What N counts.  "edges" is the paper's recursion (18):
+        ``J_n(x) = min_e w_e + J_{n-1}(dst e)``.  "steps" counts impact edges only:
+        ``J_n(x) = min_e w_e + (J_{n-1} if e is an impact else J_n)(dst e)``, solved in each
+        stage by Bellman–Ford over the non-impact edges.  With the edge count a step made of
+        more (cheaper) edges earns less progress per horizon, so finer waypoints are never
+        chosen; the step count removes that bias.  Needs every cycle of non-impact edges to
+        have weight >= 0 (no progress is made without a touchdown), else ValueError.
 
     Returns
     -------
@@ -321,6 +353,8 @@ def solve_dp(
     """
     if cost not in ("midpoint", "exact"):
         raise ValueError(f"cost must be 'midpoint' or 'exact', got {cost!r}")
+    if horizon not in HORIZONS:
+        raise ValueError(f"horizon must be one of {HORIZONS}, got {horizon!r}")
     N = int(N)
     if N < 1:
         raise ValueError(f"N must be >= 1, got {N}")
@@ -347,13 +381,35 @@ def solve_dp(
         from tqdm.auto import tqdm
 
         stages = tqdm(stages, desc=f"DP γ={gamma:g}", unit="stage")
+    steps = horizon == "steps"
+    if steps:
+        imp = np.asarray(edges.is_impact)[se.order]
+        J_dst = np.empty(len(w))
     for n in stages:
         Jn.fill(np.inf)
-        if len(w):
+        if len(w) and steps:
+            # J_n = min(w + J_{n-1}(dst)) over impacts, then relaxed over the non-impact edges
+            # until it stops changing (no negative non-impact cycle: at most |X| rounds)
+            for _ in range(n_nodes + 1):
+                np.take(J, dst, out=vals)
+                np.take(Jn, dst, out=J_dst)
+                np.copyto(vals, J_dst, where=~imp)
+                vals += w
+                seg_min = np.minimum.reduceat(vals, starts)
+                if np.array_equal(seg_min, Jn[seg_nodes]):
+                    break
+                Jn[seg_nodes] = seg_min
+            else:
+                raise ValueError(
+                    "horizon 'steps' needs every cycle of non-impact edges to have weight >= 0; "
+                    f"stage {n} does not converge (a negative non-impact cycle)"
+                )
+        elif len(w):
             np.take(J, dst, out=vals)
             vals += w
             seg_min = np.minimum.reduceat(vals, starts)
             Jn[seg_nodes] = seg_min
+        if len(w):
             if keep_policy or n == N:
                 arg = _segment_argmin(vals, seg_min, seg_len, starts, se.pos, big)
                 row = np.full(n_nodes, -1, np.int32)
@@ -377,6 +433,7 @@ def solve_dp(
         speed_weight,
         time_weight,
         distance_weight,
+        horizon,
     )
 
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from gbmpc.constraints import DEFAULT_LIMITS
 from gbmpc.fileio import atomic_write_bytes, read_toml, sha256_file
-from gbmpc.graph.dp import Subgraph
+from gbmpc.graph.dp import HORIZONS, Subgraph
 from gbmpc.graph.edges import KINDS, EdgeSet, check_impact_structure
 from gbmpc.validation import as_input_error, check_int, check_keys, check_real
 
@@ -195,7 +195,10 @@ class MotionSpec:
     0 for stand-still), optionally ``time_weight`` (β, a price of time) and
     ``speed_weight`` (κ [1/m²]) and ``distance_weight`` (λ [1/m]): its edge weights are
     ``c_e - γ Pr_e + β h_e + κ (Pr_e - v* h_e)^2 + λ |Pr_e - v* h_e|``
-    (see :meth:`EdgeSet.weights`)."""
+    (see :meth:`EdgeSet.weights`).
+
+    ``horizon`` ("edges", the default and the paper's, or "steps"): what the DP horizon N of
+    this motion counts (:func:`gbmpc.graph.solve_dp`)."""
 
     name: str
     gamma: float
@@ -206,6 +209,7 @@ class MotionSpec:
     speed_weight: float | None = None
     time_weight: float | None = None
     distance_weight: float | None = None
+    horizon: str | None = None
 
 
 @dataclass(frozen=True)
@@ -418,7 +422,7 @@ def _motion(m, where: str) -> MotionSpec:
     unknown = sorted(
         set(m)
         - {"name", "gamma", "gait", "stand_still", "mode", "speed"}
-        - {"speed_weight", "time_weight", "distance_weight"}
+        - {"speed_weight", "time_weight", "distance_weight", "horizon"}
     )
     if unknown:
         raise ValueError(f"{where}: unknown field(s) {unknown}")
@@ -478,7 +482,10 @@ def _motion(m, where: str) -> MotionSpec:
         if sw < 0:
             raise ValueError(f"{where}.speed_weight must be >= 0, got {sw!r}")
         sw = float(sw)
-    return MotionSpec(name, float(g), gait, ss, mode, sp, sw, tw, dw)
+    hz = m.get("horizon")
+    if hz is not None and hz not in HORIZONS:
+        raise ValueError(f"{where}.horizon must be one of {list(HORIZONS)}, got {hz!r}")
+    return MotionSpec(name, float(g), gait, ss, mode, sp, sw, tw, dw, hz)
 
 
 def _waypoint(w, where: str) -> dict:
@@ -653,6 +660,8 @@ class Graph:
                 rec["speed_weight"] = sg.speed_weight.hex()
                 rec["time_weight"] = sg.time_weight.hex()
                 rec["distance_weight"] = sg.distance_weight.hex()
+            if sg.horizon != "edges":  # absent for the paper's horizon: old files load
+                rec["horizon"] = sg.horizon
             subs.append(rec)
         meta = {
             "schema": SCHEMA,
@@ -783,6 +792,7 @@ class Graph:
                     float.fromhex(s.get("speed_weight", "0x0p+0")),
                     float.fromhex(s.get("time_weight", "0x0p+0")),
                     float.fromhex(s.get("distance_weight", "0x0p+0")),
+                    s.get("horizon", "edges"),
                 )
             spec = None if meta["spec"] is None else GraphSpec.from_dict(meta["spec"])
             sources = meta.get("sources")
@@ -919,6 +929,11 @@ def _verify_graph(g: Graph, recompute: int, seed: int) -> None:
                 raise ValueError(
                     f"subgraph {m.name!r}: gamma {g.subgraphs[m.name].gamma!r} differs from the "
                     f"spec's {m.gamma!r}"
+                )
+            if g.subgraphs[m.name].horizon != (m.horizon or "edges"):
+                raise ValueError(
+                    f"subgraph {m.name!r}: horizon {g.subgraphs[m.name].horizon!r} differs "
+                    f"from the spec's {m.horizon or 'edges'!r}"
                 )
         if recompute > 0 and k:
             _recompute_edges(g, recompute, seed)
