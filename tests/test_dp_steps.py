@@ -167,3 +167,25 @@ def test_horizon_through_the_spec_and_the_graph_file(tmp_path):
     d["motions"][1]["horizon"] = "time"
     with pytest.raises(ValueError, match="horizon"):
         GraphSpec.from_dict(d, base_dir=ROOT / "configs")
+
+
+def test_extra_times_add_edges_of_those_durations():
+    """``extra_times`` joins the graph's transition times (edges of that duration appear); it
+    is sorted and deduplicated, absent from the spec's dict when empty (old specs keep their
+    form), and a bad value is rejected naming the field."""
+    base = GraphSpec.from_toml(ROOT / "configs" / "paper.toml")
+    assert "extra_times" not in base.to_dict()
+    d = base.to_dict()
+    d["extra_times"] = [0.35, 0.3, 0.35]
+    spec = GraphSpec.from_dict(d, base_dir=ROOT / "configs")
+    assert spec.extra_times == (0.3, 0.35)
+    assert GraphSpec.from_dict(spec.to_dict(), base_dir=ROOT / "configs") == spec
+    g = build_graph(spec, Biped())
+    ref = build_graph(base, Biped())
+    assert set(np.round(g.T, 12)) == set(np.round(ref.T, 12)) | {0.3, 0.35}
+    reg = ~g.edges.is_impact
+    assert np.any(np.isclose(g.edges.h[reg], 0.35)) and len(g.edges) > len(ref.edges)
+    for bad in ([0.0], [1e3], ["x"], 0.3):
+        d["extra_times"] = bad
+        with pytest.raises(ValueError, match="extra_times"):
+            GraphSpec.from_dict(d, base_dir=ROOT / "configs")

@@ -221,9 +221,9 @@ def build_graph(
     Nodes, in spec order: each gait motion's six waypoints a..f (names ``<motion>.a`` …),
     each stand-still motion's single waypoint (``<motion>.stand``, q̇ = 0, kind regular,
     self-loop of ``stand_still_h``), then the extra waypoints (motion label '').  T is the
-    sorted set of the gaits' T1, T − T1 and ``stand_still_h`` (if any stand-still motion).
-    Profile "physical" drops non-impact edges whose contact margins fail (``mu``, foot
-    length), except the forced stand-still self-loops.
+    sorted set of the gaits' T1, T − T1, ``stand_still_h`` (if any stand-still motion) and
+    the spec's ``extra_times``.  Profile "physical" drops non-impact edges whose contact
+    margins fail (``mu``, foot length), except the forced stand-still self-loops.
     """
     from gbmpc.model import Biped, BipedParams
 
@@ -261,6 +261,7 @@ def build_graph(
         kinds.append(w["kind"])
         labels.append("")
         names.append(f"extra{i}")
+    times.update(spec.extra_times)
     T = np.array(sorted(times))
     costs = ("midpoint", "exact") if spec.cost == "exact" else ("midpoint",)
     E = build_edges(

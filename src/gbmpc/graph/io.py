@@ -234,6 +234,10 @@ class GraphSpec:
     exact_nodes : int ≥ 1 — quadrature nodes of the exact cost.
     robot : dict or None — fields of :class:`gbmpc.model.BipedParams` (the ``[robot]`` table;
         None = Table I); ``build_graph`` uses it when no biped is given.
+    extra_times : tuple of float — transition times [s] added to the ones the gaits and the
+        stand-still loop define (edges are evaluated between every pair of waypoints for every
+        time): the durations of waypoints that split a gait's edges.  Each in [1e-3, 100] s;
+        at most 100.
 
     Size limits (:data:`SPEC_LIMITS`): N ≤ 10000, ≤ 100 motions, ≤ 10000 extra waypoints,
     samples and margin_samples ≤ 1000, exact_nodes ≤ 64; 0 ≤ γ ≤ 1e6; stand_still_h in
@@ -254,6 +258,7 @@ class GraphSpec:
     exact_nodes: int = 8
     robot: dict | None = None
     base_dir: str = "."
+    extra_times: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         ms = self.motions
@@ -313,6 +318,23 @@ class GraphSpec:
         )
         if not isinstance(self.base_dir, str):
             raise ValueError("GraphSpec.base_dir must be a string")
+        xt = self.extra_times
+        if isinstance(xt, str) or not isinstance(xt, tuple | list):
+            raise ValueError("GraphSpec.extra_times must be a list of times [s]")
+        if len(xt) > 100:
+            raise ValueError(f"GraphSpec.extra_times: at most 100 times, got {len(xt)}")
+        object.__setattr__(
+            self,
+            "extra_times",
+            tuple(
+                sorted(
+                    {
+                        check_real(v, f"GraphSpec.extra_times[{i}]", 1e-3, 100.0, unit="s")
+                        for i, v in enumerate(xt)
+                    }
+                )
+            ),
+        )
 
     # -- conversions ------------------------------------------------------------------
     @classmethod
@@ -376,6 +398,10 @@ class GraphSpec:
         for k in ("R", "robot"):
             if d[k] is None:
                 del d[k]
+        if d["extra_times"]:  # absent when empty: specs (and their hashes) of old configs stay
+            d["extra_times"] = list(d["extra_times"])
+        else:
+            del d["extra_times"]
         return d
 
     def to_json(self) -> str:
