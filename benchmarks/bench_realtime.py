@@ -39,7 +39,6 @@ import argparse
 import json
 import os
 import platform
-import tempfile
 import time
 import traceback
 from pathlib import Path
@@ -48,6 +47,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from gbmpc.controller import LAWS
+from gbmpc.fileio import atomic_write_text
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results"
@@ -389,20 +389,6 @@ def markdown(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same directory."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="1 step per phase, NMPC without jit")
@@ -566,9 +552,9 @@ def main(argv=None) -> int:
     )
     args.out.mkdir(parents=True, exist_ok=True)
     stem = "realtime_mujoco" if args.plant == "mujoco" else "realtime"
-    _write_atomic(args.out / f"{stem}.json", json.dumps(res, indent=1, default=str) + "\n")
+    atomic_write_text(args.out / f"{stem}.json", json.dumps(res, indent=1, default=str) + "\n")
     md = markdown(res)
-    _write_atomic(args.out / f"{stem}.md", md)
+    atomic_write_text(args.out / f"{stem}.md", md)
     print(md)
     return 0
 
