@@ -384,17 +384,19 @@ def solve_dp(
     steps = horizon == "steps"
     if steps:
         imp = np.asarray(edges.is_impact)[se.order]
-        J_dst = np.empty(len(w))
+        via_impact = np.empty(len(w))
     for n in stages:
         Jn.fill(np.inf)
         if len(w) and steps:
             # J_n = min(w + J_{n-1}(dst)) over impacts, then relaxed over the non-impact edges
-            # until it stops changing (no negative non-impact cycle: at most |X| rounds)
+            # until it stops changing (no negative non-impact cycle: at most |X| rounds); the
+            # impact edges' values depend on J_{n-1} only: computed once per stage
+            np.take(J, dst, out=via_impact)
+            via_impact += w
             for _ in range(n_nodes + 1):
-                np.take(J, dst, out=vals)
-                np.take(Jn, dst, out=J_dst)
-                np.copyto(vals, J_dst, where=~imp)
+                np.take(Jn, dst, out=vals)
                 vals += w
+                np.copyto(vals, via_impact, where=imp)
                 seg_min = np.minimum.reduceat(vals, starts)
                 if np.array_equal(seg_min, Jn[seg_nodes]):
                     break
