@@ -99,7 +99,6 @@ class EdgeCheck:
                 raise ValueError(f"EdgeCheck.{name} must be an int in [{lo}, {hi}], got {val!r}")
         biped: Biped = dynamics.biped
         p = biped.params
-        self.dyn = dynamics
         self._nmin, self._mu = float(normal_min), float(mu)
         self._toe = p.foot_toe - cop_margin
         self._heel = -p.foot_heel + cop_margin
