@@ -118,10 +118,8 @@ def test_steps_bellman_equation():
     J_M = solve_dp(E, n, gamma, N - 1, horizon="steps").cost_to_go
     w = E.weights(gamma)
     nxt = np.where(E.is_impact, J_M[E.dst], J_N[E.dst]) + w
-    for x in range(n):
-        out = E.src == x
-        ref = nxt[out].min() if out.any() else np.inf
-        assert J_N[x] == pytest.approx(ref, abs=1e-9) or (np.isinf(ref) and np.isinf(J_N[x]))
+    ref = np.array([nxt[E.src == x].min(initial=np.inf) for x in range(n)])
+    np.testing.assert_allclose(J_N, ref, rtol=0, atol=1e-9)  # inf where ref is inf
     assert np.isfinite(J_N).sum() > n // 2
 
 
