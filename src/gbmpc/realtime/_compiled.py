@@ -1,7 +1,8 @@
 """Compiled (numba) kernels of the one-cubic check, :class:`gbmpc.realtime.EdgeCheck`.
 
-Two scalar kernels on float64 arrays, compiled once per process (at the first
-:class:`~gbmpc.realtime.EdgeCheck`; nothing is cached on disk):
+Scalar kernels on float64 arrays, compiled once per process (at the first
+:class:`~gbmpc.realtime.EdgeCheck`; nothing is cached on disk); :func:`valid` is the two
+checks below in one call, :func:`wrench` the stance wrench of one state:
 
 * :func:`contact_violation` — the stance wrench that exact inverse dynamics of a cubic needs at
   the check's samples, in closed form: with the stance ankle a fixed pivot and massless feet,
