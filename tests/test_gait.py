@@ -28,6 +28,7 @@ from gbmpc.gait import (
     decode,
     evaluate_gait,
     optimize_gait,
+    rest_posture,
     stand_still,
 )
 from gbmpc.model import MIRROR, Biped
@@ -431,6 +432,61 @@ def test_sample_for_plots(biped, slow):
 
 
 # ---------------------------------------------------------------------------- stand still
+def test_rest_posture_is_a_feasible_local_minimum_of_the_holding_effort(biped):
+    """By the independent derivation (tests/oracle.py): the posture meets its constraints, holds
+    with less uᵀu than the default posture (which is feasible), and no feasible posture among
+    6000 seeded perturbations of up to 0.02 rad holds with less."""
+    p = biped.params
+    lift, reach, window, knee = (0.05, 0.08), 0.10, 0.01, 0.1
+    q = rest_posture(biped, lift=lift, reach=reach, com_window=window, knee=knee)
+    z = np.zeros(5)
+
+    def effort(qq):
+        u = oracle.inverse_dynamics(p, qq, z, z, "L")
+        return float(u @ u)
+
+    def feasible(qq, tol):
+        pl, pr = oracle.ankle_positions(p, qq)
+        com_x = biped.com_position(qq)[0] - biped.ankle_positions(qq)[0][0]
+        return (
+            lift[0] - tol <= pr[1] - pl[1] <= lift[1] + tol
+            and abs(pr[0] - pl[0]) <= reach + tol
+            and abs(com_x) <= window + tol
+            and qq[3] >= knee - tol
+            and qq[4] >= -tol
+            and abs(qq[0]) <= np.deg2rad(45) + tol
+        )
+
+    assert feasible(q, 1e-6)
+    default = stand_still(biped, knee=knee, lift=lift[0]).waypoints["a"].q
+    assert feasible(default, 1e-9)
+    assert effort(q) < effort(default)
+    rng = np.random.default_rng(5)
+    tried = 0
+    for _ in range(6000):
+        qq = q + rng.uniform(-0.02, 0.02, size=5)
+        if feasible(qq, 0.0):
+            tried += 1
+            assert effort(qq) >= effort(q) * (1 - 1e-4)
+    assert tried > 50
+    # at rest the stance foot carries the weight at the CoM: CoP = CoM's offset (statics)
+    g = stand_still(biped, posture=q)
+    assert g.metrics["cop"] == pytest.approx(g.metrics["com_offset"], abs=1e-9)
+    assert g.metrics["min_normal_fraction"] == pytest.approx(1.0)
+
+
+def test_rest_posture_rejects_bad_settings_naming_the_field(biped):
+    for kw, field in (
+        (dict(lift=(0.08, 0.05)), "lift"),
+        (dict(reach=0.0), "reach"),
+        (dict(com_window=-1.0), "com_window"),
+        (dict(knee=-0.1), "knee"),
+        (dict(torso_max=np.nan), "torso_max"),
+    ):
+        with pytest.raises(ValueError, match=field):
+            rest_posture(biped, **kw)
+
+
 def test_stand_still_default(biped):
     g = stand_still(biped, h=0.4)
     w = g.waypoints["a"]

@@ -224,3 +224,37 @@ def test_planner_choices_are_valid_by_independent_checks(graph):
         for i in range(nodes.size)
     ]
     assert plan.cost == pytest.approx(float(np.min(J[np.array(ok)])), rel=1e-12)
+
+
+def test_reanchors_are_triggered_by_the_tracking_error(graph):
+    """With ``reanchor_error`` law "mpc" re-anchors only where the measured state is off the
+    cubic by more than that.  Unpushed, on its own model, the robot stays on its cubics: most
+    20-ms re-anchor times keep the cubic, and the motion is that of re-anchoring at every
+    period to within the tolerance.  A push (−10 N s at mid-step) is re-anchored or re-planned
+    at the first 20-ms grid time after it, and survived."""
+    tol = (0.003, 0.03)
+    every, ctl_every, _ = _pushed(graph, "mpc", 0.0, 0.5, steps=4)
+    kept, ctl_kept, _ = _pushed(graph, "mpc", 0.0, 0.5, steps=4, reanchor_error=tol)
+    s_every, s_kept = ctl_every.summary(), ctl_kept.summary()
+    assert s_every["reanchors_kept"] == 0
+    tried = s_kept["reanchors"] + s_kept["reanchors_kept"]
+    assert tried > 0.8 * s_every["reanchors"]  # the same re-anchor times were tested
+    assert s_kept["reanchors_kept"] > 0.8 * tried
+    assert len(kept.events) == len(every.events) == 4
+    t_every = np.array([e.t for e in every.events])
+    t_kept = np.array([e.t for e in kept.events])
+    assert np.max(np.abs(t_kept - t_every)) < 2e-3  # touchdowns within 2 ms
+    q_kept = np.array([e.q for e in kept.events])
+    q_every = np.array([e.q for e in every.events])
+    assert np.abs(q_kept - q_every).max() < 0.01  # rad: landing postures, ~3 tolerances
+    pushed, ctl, tp = _pushed(graph, "mpc", -10.0, 0.5, reanchor_error=tol)
+    assert not pushed.fell, pushed.failure_detail
+    new_cubics = ("reanchor", "replan")
+    after = [s["t0"] for s in ctl.segments() if s["kind"] in new_cubics and s["t0"] > tp]
+    assert after and after[0] <= tp + ctl.reanchor_period + 1.5e-3
+
+
+def test_reanchor_error_rejects_bad_values_naming_the_field(graph):
+    for bad in ((0.0, 0.1), (0.01, -1.0), (0.01,), "x", (np.nan, 0.1)):
+        with pytest.raises(ValueError, match="reanchor_error"):
+            GraphController(graph, BIPED, "slow", "mpc", reanchor_error=bad)

@@ -20,7 +20,7 @@ from gbmpc.controller import GraphController
 from gbmpc.model import Biped, BipedParams
 from gbmpc.realtime import Controller
 from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
-from gbmpc.realtime.cubic import eval_cubic, fit_cubic
+from gbmpc.realtime.cubic import eval_cubic, fit_cubic, tracking_error
 from gbmpc.realtime.dynamics import StanceDynamics
 
 BIPED = Biped()
@@ -79,6 +79,21 @@ def test_cubic_derivatives_by_finite_differences():
         z = np.zeros(5)
         eval_cubic(A, tk, z, z.copy(), v[k])
     np.testing.assert_allclose(v[1], 0.5 * (v[0] + v[2]), atol=1e-12)
+
+
+def test_tracking_error_is_the_largest_scaled_deviation_from_the_cubic():
+    """The compiled test against numpy's polynomial evaluation of the cubic and its derivative
+    (an independent evaluation), on random cubics and states; boundary: on the cubic it is 0."""
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        A = rng.normal(size=(4, 5))
+        tau, tq, tqd = rng.uniform(0.0, 0.8), rng.uniform(1e-3, 0.1), rng.uniform(1e-2, 1.0)
+        q = np.polynomial.polynomial.polyval(tau, A)
+        qd = np.polynomial.polynomial.polyval(tau, np.polynomial.polynomial.polyder(A))
+        x = np.concatenate([q, qd]) + rng.normal(scale=0.05, size=10)
+        want = max(np.abs(x[:5] - q).max() / tq, np.abs(x[5:] - qd).max() / tqd)
+        assert tracking_error(A, tau, x, tq, tqd) == pytest.approx(want, rel=1e-9, abs=1e-9)
+        assert tracking_error(A, tau, np.concatenate([q, qd]), tq, tqd) < 1e-9
 
 
 # ---------------------------------------------------------------------------- dynamics

@@ -2,11 +2,14 @@
 
 For each profile: optimise slow and fast from the built-in guess (multi-start Nelder-Mead,
 restarts, SLSQP), then continuation (each warm-started from the other's gait, the better kept),
-then the library consistency check with repair.  Also writes the stand-still waypoint.
+then the library consistency check with repair.  Also writes the stand-still waypoint
+(``--stand least-effort``: the posture of :func:`gbmpc.gait.rest_posture`).
 
     .venv/bin/python tools/optimize_paper_gaits.py                  # both profiles
     .venv/bin/python tools/optimize_paper_gaits.py --profile physical
     .venv/bin/python tools/optimize_paper_gaits.py --gamma 8000 --out /tmp/g.json
+    .venv/bin/python tools/optimize_paper_gaits.py --stand-only     # gaits/stand.json
+    .venv/bin/python tools/optimize_paper_gaits.py --stand-only --stand least-effort --out-dir D
 """
 
 from __future__ import annotations
@@ -256,8 +259,17 @@ def figures(biped, gaitdir, outdir):
     return 0
 
 
+def stand(biped, posture: str):
+    """The stand-still gait: ``"upright"`` (the shipped one: swing foot 5 cm up beside the
+    stance foot, 660 (N m)²/s) or ``"least-effort"`` (:func:`gbmpc.gait.rest_posture`, swing
+    foot up to 10 cm behind or ahead: 152 (N m)²/s)."""
+    from gbmpc.gait import rest_posture, stand_still
+
+    return stand_still(biped, posture=rest_posture(biped) if posture == "least-effort" else None)
+
+
 def main(argv=None) -> int:
-    from gbmpc.gait import GaitDesign, stand_still
+    from gbmpc.gait import GaitDesign
     from gbmpc.model import Biped
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
@@ -285,8 +297,20 @@ def main(argv=None) -> int:
         "--warm-from",
         help="also start each gait from <dir>/<name>.json (e.g. gaits/): continuation",
     )
+    ap.add_argument("--stand-only", action="store_true", help="write only <out-dir>/stand.json")
+    ap.add_argument(
+        "--stand",
+        choices=("upright", "least-effort"),
+        default="upright",
+        help="stand-still posture: upright, swing foot beside (shipped), or gait.rest_posture",
+    )
     a = ap.parse_args(argv)
     biped = Biped()
+    if a.stand_only:
+        outdir = Path(a.out_dir)
+        outdir.mkdir(parents=True, exist_ok=True)
+        stand(biped, a.stand).to_json(outdir / "stand.json")
+        return 0
     if a.figures:
         return figures(biped, Path(a.out_dir), Path(a.figures))
     if a.refresh:
@@ -313,7 +337,7 @@ def main(argv=None) -> int:
     profiles = ("physical", "paper") if a.profile == "both" else (a.profile,)
     for p in profiles:
         optimise_profile(biped, p, outdir, continuation=not a.no_continuation, warm_dir=a.warm_from)
-    stand_still(biped).to_json(outdir / "stand.json")
+    stand(biped, a.stand).to_json(outdir / "stand.json")
     return 0
 
 

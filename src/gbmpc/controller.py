@@ -70,7 +70,9 @@ Feedback laws (``law=``, never replacing the paper's silently):
   (:class:`gbmpc.replan.MeasuredStatePlanner`): at every waypoint, touchdown and re-anchor the
   cubic to the planned waypoint is checked from the measured state (contact-valid and
   mode-invariant: :class:`gbmpc.realtime.edge_check.EdgeCheck`, the planner's check for one
-  cubic, ~0.1 ms); if it is not, and whenever the contact QP is active inside an edge (at
+  cubic, compiled, ~13 µs in the loop; with ``reanchor_error`` set, a re-anchor happens only
+  where the measured state is off the cubic by more than that tolerance); if it is not, and
+  whenever the contact QP is active inside an edge (at
   most every ``replan_min`` s), the next waypoint and its arrival time are re-chosen by
   ``cost(x → x_j, h) + V(j)`` over the graph's nodes and a time grid.  With no valid
   candidate the current plan is kept; if that happens within ``reanchor_skip_window`` of the
@@ -125,7 +127,7 @@ from gbmpc.graph import Graph
 from gbmpc.model import Biped, check_mode, check_vector
 from gbmpc.policy import EdgePolicy, TablePolicy
 from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
-from gbmpc.realtime.cubic import CubicFitter
+from gbmpc.realtime.cubic import CubicFitter, tracking_error
 from gbmpc.realtime.dynamics import StanceDynamics
 from gbmpc.realtime.lift import SwingLift
 from gbmpc.replan import MeasuredStatePlanner, PlannerOptions
@@ -264,6 +266,18 @@ def _positive(value, name: str, allow_zero: bool = False) -> float:
     return v
 
 
+def _tolerances(value, name: str) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    try:
+        a, b = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be None or two positive numbers, got {value!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b) and a > 0.0 and b > 0.0):
+        raise ValueError(f"{name} must be None or two positive numbers, got {value!r}")
+    return a, b
+
+
 def _gain(value, name: str) -> np.ndarray:
     try:
         g = np.broadcast_to(np.asarray(value, dtype=float), (5,)).copy()
@@ -306,6 +320,13 @@ class GraphController:
         Options of the measured-state planner (law "mpc").
     replan_min : float
         Least time [s] between two in-edge re-plans (law "mpc").
+    reanchor_error : (float, float) or None
+        Law "mpc": re-anchor (and check the re-anchored cubic) only where the measured state
+        is off the current cubic by more than ``(q_tol, q̇_tol)`` [rad, rad/s] in some
+        coordinate, tested every ``reanchor_period`` (a compiled ~1 µs test); otherwise the
+        cubic goes on unchanged.  ``None`` (default): re-anchor at every period, as laws
+        "reanchor" and "qp" do.  Measured with (0.003 rad, 0.03 rad/s), three times the
+        benchmark's sensor noise: README, "Event-triggered re-anchoring".
     reanchor_tolerance : float
         Law "mpc": a re-anchored cubic whose predicted contact violation exceeds this
         fraction of the robot's weight triggers a re-plan; if none is valid and the arrival is
@@ -349,6 +370,7 @@ class GraphController:
         *,
         reanchor_period: float = 0.02,
         reanchor_min: float = 0.03,
+        reanchor_error=None,
         kp=400.0,
         kd=40.0,
         qd_weight: float = 0.1,
@@ -385,6 +407,12 @@ class GraphController:
         self.law = law
         self.reanchor_period = _positive(reanchor_period, "reanchor_period")
         self.reanchor_min = _positive(reanchor_min, "reanchor_min", allow_zero=True)
+        self.reanchor_error = _tolerances(reanchor_error, "reanchor_error")
+        self._err_on = law == "mpc" and self.reanchor_error is not None
+        if self._err_on:  # compile the test now, not in the loop
+            self._err_q, self._err_qd = self.reanchor_error
+            self._xe = np.zeros(10)
+            tracking_error(np.zeros((4, 5)), 0.0, self._xe, 1.0, 1.0)
         self.kp = _gain(kp, "kp")
         self.kd = _gain(kd, "kd")
         self.qd_weight = _positive(qd_weight, "qd_weight", allow_zero=True)
@@ -467,6 +495,7 @@ class GraphController:
         self._steps = 0
         self._reanchors = 0
         self._reanchor_skips = 0
+        self._reanchors_kept = 0
         self.log: list[Decision] = []
         self._reset_result: ResetResult | None = None
         if x0 is not None:
@@ -599,6 +628,7 @@ class GraphController:
             "events": counts,
             "reanchors": self._reanchors,
             "reanchor_skips": self._reanchor_skips,
+            "reanchors_kept": self._reanchors_kept,
             "reset": None if self._reset_result is None else self._reset_result.distance,
         }
 
@@ -690,6 +720,7 @@ class GraphController:
         self._steps = 0
         self._reanchors = 0
         self._reanchor_skips = 0
+        self._reanchors_kept = 0
         self._t0 = t0
         self._t_last = math.nan
         self._t_replan = t0  # the first edge is checked at its start; in-edge re-plans later
@@ -842,6 +873,16 @@ class GraphController:
                 seg.t_next = seg.t1  # too close to the arrival to re-anchor (a late call)
                 continue
             if seg.t_next < seg.t1:  # re-anchor inside the edge (law "reanchor")
+                if self._err_on:  # (a contiguous float copy: one compiled signature)
+                    self._xe[:] = x
+                if (
+                    self._err_on
+                    and tracking_error(seg.A, t - seg.t0, self._xe, self._err_q, self._err_qd)
+                    <= 1.0
+                ):
+                    seg.t_next = self._t_next(t, seg.t1)  # on the cubic: keep it
+                    self._reanchors_kept += 1
+                    continue
                 if self._planner is not None and not self._plan_valid(
                     x, seg.src, seg.dst, seg.t1 - t, self.reanchor_tolerance
                 ):

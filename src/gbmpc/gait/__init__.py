@@ -52,7 +52,7 @@ from gbmpc.gait.design import (
     StartSpec,
     read_config,
 )
-from gbmpc.gait.motions import CycleController, run_design, stand_still
+from gbmpc.gait.motions import CycleController, rest_posture, run_design, stand_still
 from gbmpc.gait.optimize import (
     ConsistencyReport,
     consistency_check,
@@ -79,6 +79,7 @@ __all__ = [
     "CycleProblem",
     "optimize_gait",
     "stand_still",
+    "rest_posture",
     "evaluate_gait",
     "cycle_cost",
     "consistency_check",

@@ -1,15 +1,15 @@
-"""The III-F controller along a cycle, and the designer's stand-still motion."""
+"""The III-F controller along a cycle, and the designer's stand-still motion and posture."""
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize
 
 from gbmpc import constraints as cons
 from gbmpc.gait.problem import leg_ik
 from gbmpc.gait.result import Gait, Waypoint
 
-__all__ = ["CycleController", "stand_still", "run_design"]
+__all__ = ["CycleController", "rest_posture", "stand_still", "run_design"]
 
 
 class CycleController:
@@ -120,6 +120,87 @@ def stand_still(biped, posture=None, h: float = 0.5, knee: float = 0.1, lift: fl
         swing_height=float(biped.swing_ankle_height(q, mode)),
     )
     return g
+
+
+def _rest_constraints(biped, q, lift, reach, com_window, knee, torso_max):
+    """Inequalities (≥ 0) of :func:`rest_posture` at q (mode L, at rest)."""
+    p_l, p_r = biped.ankle_positions(q)
+    dy = p_r[1] - p_l[1]
+    return np.array(
+        [
+            dy - lift[0],
+            lift[1] - dy,
+            reach - abs(p_r[0] - p_l[0]),
+            com_window - abs(biped.com_position(q)[0] - p_l[0]),
+            q[3] - knee,
+            q[4],
+            torso_max - abs(q[0]),
+        ]
+    )
+
+
+def rest_posture(
+    biped,
+    lift: tuple[float, float] = (0.05, 0.08),
+    reach: float = 0.10,
+    com_window: float = 0.01,
+    knee: float = 0.1,
+    torso_max: float = float(np.deg2rad(45.0)),
+) -> np.ndarray:
+    """The stand-still posture (mode L, q̇ = 0) of least holding effort ``uᵀu`` [N² m²].
+
+    At rest the input is the gravity torque of the posture; minimised (SLSQP from four starts:
+    :func:`stand_still`'s default posture and three with the swing foot behind, beside and
+    ahead) subject to: the swing ankle ``lift`` [m] (min, max) above the stance ankle and at
+    most ``reach`` [m] from it horizontally, the centre of mass within ``com_window`` [m] of
+    the stance ankle horizontally (the static CoP), the stance knee bent ≥ ``knee`` [rad], no
+    swing-knee hyperextension, ``|θ_body| ≤ torso_max`` [rad] (each to 1e-6 m or rad).  Raises
+    ``ValueError`` if no start reaches a feasible posture.
+
+    Returns
+    -------
+    ndarray (5,)
+        The posture q [rad].
+    """
+    lo, hi = (float(v) for v in lift)
+    if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo <= hi):
+        raise ValueError(f"lift must be (min, max) with 0 < min <= max [m], got {lift!r}")
+    for name, v in (("reach", reach), ("com_window", com_window), ("torso_max", torso_max)):
+        if not (np.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be positive, got {v!r}")
+    if not (np.isfinite(knee) and knee >= 0):
+        raise ValueError(f"knee must be >= 0 rad, got {knee!r}")
+    zero = np.zeros(5)
+
+    def effort(q):
+        u = biped.inverse_dynamics(q, zero, zero, "L")
+        return float(u @ u)
+
+    def ineq(q):
+        return _rest_constraints(biped, q, (lo, hi), reach, com_window, knee, torso_max)
+
+    starts = [stand_still(biped, knee=max(knee, 0.1), lift=lo).waypoints["a"].q]
+    for thr, kr in ((-0.3, 0.9), (0.1, 0.7), (0.4, 1.0)):
+        q0 = starts[0].copy()
+        q0[2], q0[4] = thr, kr
+        starts.append(q0)
+    best = None
+    for q0 in starts:
+        r = minimize(
+            effort,
+            q0,
+            method="SLSQP",
+            constraints=[{"type": "ineq", "fun": ineq}],
+            bounds=[(-torso_max, torso_max), (-1.0, 1.5), (-1.0, 1.5), (0.0, 2.0), (0.0, 2.0)],
+            options={"maxiter": 500, "ftol": 1e-12},
+        )
+        if np.all(ineq(r.x) >= -1e-6) and (best is None or r.fun < best.fun):
+            best = r
+    if best is None:
+        raise ValueError(
+            "rest_posture: no feasible posture found (lift, reach, com_window, knee, torso_max)"
+        )
+    return np.asarray(best.x, dtype=float)
 
 
 def run_design(

@@ -35,6 +35,7 @@ __all__ = [
     "invariant",
     "scratch_size",
     "stack_rows",
+    "tracking_error",
     "valid",
     "wrench",
 ]
@@ -347,6 +348,25 @@ def valid(p, A, h, stance_left, pre, c, tol, scr, stack):
     if contact_violation(p, A, h, stance_left, c, tol, scr) > tol:
         return False
     return invariant(p, A, h, stance_left, pre, scr, stack)
+
+
+@njit(cache=False, nogil=True)
+def tracking_error(A, tau, x, tol_q, tol_qd):
+    """Largest ``|q* − q| / tol_q`` and ``|q̇* − q̇| / tol_qd`` over the 5 coordinates.
+
+    ``A`` (4, 5): the cubic ``q* = A0 + A1 τ + A2 τ² + A3 τ³``; ``x`` (10,) = (q, q̇) measured;
+    ``tau`` [s] the time since the cubic's anchor; tolerances [rad, rad/s] positive.
+    """
+    e = 0.0
+    for i in range(5):
+        a0, a1, a2, a3 = A[0, i], A[1, i], A[2, i], A[3, i]
+        eq = abs(a0 + tau * (a1 + tau * (a2 + tau * a3)) - x[i]) / tol_q
+        ev = abs(a1 + tau * (2.0 * a2 + 3.0 * tau * a3) - x[5 + i]) / tol_qd
+        if eq > e:
+            e = eq
+        if ev > e:
+            e = ev
+    return e
 
 
 @njit(cache=False, nogil=True)

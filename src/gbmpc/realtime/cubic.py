@@ -3,6 +3,8 @@
 ``q*(τ) = a0 + a1 τ + a2 τ² + a3 τ³`` with ``q*(0) = q0``, ``q̇*(0) = q̇0``, ``q*(h) = q1``,
 ``q̇*(h) = q̇1``.  :func:`gbmpc.transition.hermite_coefficients` is the batched, validated
 version used offline; this one writes into a caller's buffers and allocates nothing.
+:func:`tracking_error` (compiled) is the measured state's distance from the cubic, in
+tolerances.
 
 The coefficients are linear in the end states: ``A = B(h) Z`` with ``Z = [q0; q̇0; q1; q̇1]``
 (4, 5) and the Hermite basis
@@ -17,7 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["CubicFitter", "fit_cubic", "eval_cubic"]
+from gbmpc.realtime._compiled import tracking_error
+
+__all__ = ["CubicFitter", "fit_cubic", "eval_cubic", "tracking_error"]
 
 
 class CubicFitter:
