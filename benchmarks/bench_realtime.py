@@ -411,7 +411,7 @@ def main(argv=None) -> int:
         "--only", default="graph,online_dp,nmpc,nmpc_jit", help="comma-separated controllers"
     )
     ap.add_argument("--plant", default="sim", choices=("sim", "mujoco"), help="hybrid or MuJoCo")
-    ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--out", type=Path, default=OUT, help="output folder")
     ap.add_argument(
         "--repeat",
         type=int,
@@ -419,6 +419,8 @@ def main(argv=None) -> int:
         help="run the graph controller this many times and report the spread of its timings",
     )
     args = ap.parse_args(argv)
+    if args.out.exists() and not args.out.is_dir():
+        ap.error(f"--out must be a folder (realtime[_mujoco].json is written in it): {args.out}")
     if not 1 <= args.repeat <= 100:
         ap.error(f"--repeat must be in [1, 100], got {args.repeat}")
     args.sequence = ("slow", "fast", "slow", "stand")

@@ -227,14 +227,15 @@ def test_planner_choices_are_valid_by_independent_checks(graph):
 
 
 def test_reanchors_are_triggered_by_the_tracking_error(graph):
-    """With ``reanchor_error`` law "mpc" re-anchors only where the measured state is off the
-    cubic by more than that.  Unpushed, on its own model, the robot stays on its cubics: most
+    """Law "mpc" re-anchors only where the measured state is off the cubic by more than
+    ``reanchor_error`` (default).  Unpushed, on its own model, the robot stays on its cubics: most
     20-ms re-anchor times keep the cubic, and the motion is that of re-anchoring at every
     period to within the tolerance.  A push (−10 N s at mid-step) is re-anchored or re-planned
     at the first 20-ms grid time after it, and survived."""
-    tol = (0.003, 0.03)
-    every, ctl_every, _ = _pushed(graph, "mpc", 0.0, 0.5, steps=4)
-    kept, ctl_kept, _ = _pushed(graph, "mpc", 0.0, 0.5, steps=4, reanchor_error=tol)
+    tol = GraphController(graph, BIPED, "slow", "mpc").reanchor_error  # the default
+    assert tol is not None
+    every, ctl_every, _ = _pushed(graph, "mpc", 0.0, 0.5, steps=4, reanchor_error=None)
+    kept, ctl_kept, _ = _pushed(graph, "mpc", 0.0, 0.5, steps=4)
     s_every, s_kept = ctl_every.summary(), ctl_kept.summary()
     assert s_every["reanchors_kept"] == 0
     tried = s_kept["reanchors"] + s_kept["reanchors_kept"]
@@ -247,7 +248,7 @@ def test_reanchors_are_triggered_by_the_tracking_error(graph):
     q_kept = np.array([e.q for e in kept.events])
     q_every = np.array([e.q for e in every.events])
     assert np.abs(q_kept - q_every).max() < 0.01  # rad: landing postures, ~3 tolerances
-    pushed, ctl, tp = _pushed(graph, "mpc", -10.0, 0.5, reanchor_error=tol)
+    pushed, ctl, tp = _pushed(graph, "mpc", -10.0, 0.5)
     assert not pushed.fell, pushed.failure_detail
     new_cubics = ("reanchor", "replan")
     after = [s["t0"] for s in ctl.segments() if s["kind"] in new_cubics and s["t0"] > tp]

@@ -161,12 +161,14 @@ def test_scenario_survives_the_stated_disturbances(graph, law, disturbance):
 @pytest.mark.slow
 def test_dense_graph_keeps_the_paper_run_and_catches_a_push_the_paper_graph_does_not(graph):
     """configs/paper_dense.toml (the paper's graph plus the forward speed-family gaits): the
-    paper's run is the same (touchdowns to 1e-9 s, law mpc), and a 13 N s forward push at 70 %
+    paper's run is the same (touchdowns to 1e-9 s, law mpc), and a 16 N s forward push at 70 %
     of a slow step, which the paper graph's mpc without hold feedback does not survive (the
     trailing foot does not lift at the next touchdown), is survived with the extra waypoints to
     land on.  (With hold feedback, or with the swing lift, the paper graph survives it too: the
     levers are measured on/off separately, those two in tests/test_mpc.py; both are off here,
-    with the 11-point arrival grid the claim was measured with.)"""
+    with the 11-point arrival grid and the re-anchor at every period the claim was measured
+    with.  On the paper graph without those levers 14, 16 and 18 N s fail; 13 N s is survived
+    since the stand-still posture of least effort — survival is not monotone.)"""
     from gbmpc.analysis.plant import make_plant
     from gbmpc.analysis.robustness import RobustnessConfig, law_factory, push_map
     from gbmpc.replan import MeasuredStatePlanner, PlannerOptions
@@ -182,14 +184,14 @@ def test_dense_graph_keeps_the_paper_run_and_catches_a_push_the_paper_graph_does
     b = run_paper_scenario(dense, sc, biped=BIPED).trajectory
     assert not a.fell and not b.fell and a.steps == b.steps == 10
     np.testing.assert_allclose([e.t for e in b.events], [e.t for e in a.events], atol=1e-9)
-    cfg = RobustnessConfig(gaits=("slow",), phases=(0.7,), grid_step=13.0, grid_cap=13.0)
+    cfg = RobustnessConfig(gaits=("slow",), phases=(0.7,), grid_step=16.0, grid_cap=16.0)
     plant = make_plant("sim", BIPED)
     grid = PlannerOptions(h_grid_inside=PlannerOptions().h_grid)
-    off = {"hold_feedback": False, "lift_clearance": 0.0, "planner": grid}
+    off = {"hold_feedback": False, "lift_clearance": 0.0, "planner": grid, "reanchor_error": None}
     res = {
-        name: push_map(g, law_factory(g, BIPED, "mpc", **off), plant, cfg, 13.0)
+        name: push_map(g, law_factory(g, BIPED, "mpc", **off), plant, cfg, 16.0)
         for name, g in (("paper", graph), ("dense", dense))
     }
     assert res["paper"]["push"]["slow"]["70"]["fwd"] == 0.0
     assert res["paper"]["push_trials"]["slow"]["70"]["fwd"][0][3] == "trailing foot does not lift"
-    assert res["dense"]["push"]["slow"]["70"]["fwd"] == 13.0
+    assert res["dense"]["push"]["slow"]["70"]["fwd"] == 16.0

@@ -3,13 +3,13 @@
 For each profile: optimise slow and fast from the built-in guess (multi-start Nelder-Mead,
 restarts, SLSQP), then continuation (each warm-started from the other's gait, the better kept),
 then the library consistency check with repair.  Also writes the stand-still waypoint
-(``--stand least-effort``: the posture of :func:`gbmpc.gait.rest_posture`).
+(the posture of :func:`gbmpc.gait.rest_posture`; ``--stand upright``: the one shipped before).
 
     .venv/bin/python tools/optimize_paper_gaits.py                  # both profiles
     .venv/bin/python tools/optimize_paper_gaits.py --profile physical
     .venv/bin/python tools/optimize_paper_gaits.py --gamma 8000 --out /tmp/g.json
     .venv/bin/python tools/optimize_paper_gaits.py --stand-only     # gaits/stand.json
-    .venv/bin/python tools/optimize_paper_gaits.py --stand-only --stand least-effort --out-dir D
+    .venv/bin/python tools/optimize_paper_gaits.py --stand-only --stand upright --out-dir D
 """
 
 from __future__ import annotations
@@ -260,9 +260,9 @@ def figures(biped, gaitdir, outdir):
 
 
 def stand(biped, posture: str):
-    """The stand-still gait: ``"upright"`` (the shipped one: swing foot 5 cm up beside the
-    stance foot, 660 (N m)²/s) or ``"least-effort"`` (:func:`gbmpc.gait.rest_posture`, swing
-    foot up to 10 cm behind or ahead: 152 (N m)²/s)."""
+    """The stand-still gait: ``"least-effort"`` (the shipped one, :func:`gbmpc.gait.rest_posture`:
+    swing foot 5 cm up and 10 cm behind, 152 (N m)²/s) or ``"upright"`` (swing foot 5 cm up
+    beside the stance foot, 660 (N m)²/s; shipped before)."""
     from gbmpc.gait import rest_posture, stand_still
 
     return stand_still(biped, posture=rest_posture(biped) if posture == "least-effort" else None)
@@ -301,8 +301,8 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--stand",
         choices=("upright", "least-effort"),
-        default="upright",
-        help="stand-still posture: upright, swing foot beside (shipped), or gait.rest_posture",
+        default="least-effort",
+        help="stand-still posture: gait.rest_posture (shipped) or upright, swing foot beside",
     )
     a = ap.parse_args(argv)
     biped = Biped()

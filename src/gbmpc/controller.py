@@ -324,9 +324,9 @@ class GraphController:
         Law "mpc": re-anchor (and check the re-anchored cubic) only where the measured state
         is off the current cubic by more than ``(q_tol, q̇_tol)`` [rad, rad/s] in some
         coordinate, tested every ``reanchor_period`` (a compiled ~1 µs test); otherwise the
-        cubic goes on unchanged.  ``None`` (default): re-anchor at every period, as laws
-        "reanchor" and "qp" do.  Measured with (0.003 rad, 0.03 rad/s), three times the
-        benchmark's sensor noise: README, "Event-triggered re-anchoring".
+        cubic goes on unchanged.  ``None``: re-anchor at every period, as laws "reanchor" and
+        "qp" do.  Default (0.003 rad, 0.03 rad/s), three times the benchmark's sensor noise
+        (larger tolerances measured worse: README, "Event-triggered re-anchoring").
     reanchor_tolerance : float
         Law "mpc": a re-anchored cubic whose predicted contact violation exceeds this
         fraction of the robot's weight triggers a re-plan; if none is valid and the arrival is
@@ -370,7 +370,7 @@ class GraphController:
         *,
         reanchor_period: float = 0.02,
         reanchor_min: float = 0.03,
-        reanchor_error=None,
+        reanchor_error=(0.003, 0.03),
         kp=400.0,
         kd=40.0,
         qd_weight: float = 0.1,

@@ -8,7 +8,7 @@ import numpy as np
 
 from gbmpc.baselines.nmpc.motion import Motion, to_stance
 from gbmpc.baselines.nmpc.options import NMPCOptions
-from gbmpc.baselines.nmpc.problem import NMPCProblem
+from gbmpc.baselines.nmpc.problem import REST, NMPCProblem
 from gbmpc.model import MIRROR_U, Biped, check_mode, mirror
 
 __all__ = ["NMPCController"]
@@ -187,7 +187,7 @@ class NMPCController:
         N = opt.intervals
         if self.t_stand is not None and m.T - (t - self.t_stand) < opt.t_rem_min:
             self.t_stand = None  # the rest is reached: hold it as from the start
-        t_rem, s0 = m.T, [1.0]  # at rest: a receding horizon T long, no clearance profile
+        t_rem, s0 = m.T, [REST]  # at rest: a receding horizon T long, the swing foot clear
         if self.t_stand is not None:
             # After a stop the trailing leg swings to the stand-still posture: the rest is
             # due at t_stand + T (the horizon shrinks to it) and the swing keeps the step's

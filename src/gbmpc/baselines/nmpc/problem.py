@@ -18,7 +18,10 @@ from gbmpc.baselines.nmpc.options import NMPCOptions, cache_dir
 from gbmpc.fileio import cache_file_ok, record_cache_digest
 from gbmpc.model import MIRROR, Biped
 
-__all__ = ["SolveResult", "NMPCProblem"]
+__all__ = ["REST", "SolveResult", "NMPCProblem"]
+
+#: Step fraction ``s0`` of a horizon standing at rest: the swing clearance applies throughout.
+REST = 2.0
 
 _C = np.asarray(MIRROR)
 
@@ -121,8 +124,11 @@ class NMPCProblem:
         def clear(s):
             # the gaits' swing clearance (``constraints.Limits``): toe and heel -- on the sole
             # of a level foot, so at the ankle's height -- at least ``clearance`` above the
-            # stance sole over the window of the step, above it elsewhere; s is a parameter
-            return ca.if_else(ca.logic_and(s >= lo_w, s <= hi_w), opt.clearance, 0.0)
+            # stance sole over the window of the step, above it elsewhere; s is a parameter.
+            # s > 1: standing at rest on one foot (``solve(s0=REST)``): ``clearance`` too
+            # (without it the cheapest rest lowers the swing foot onto the ground)
+            inwin = ca.logic_or(ca.logic_and(s >= lo_w, s <= hi_w), s > 1.0)
+            return ca.if_else(inwin, opt.clearance, 0.0)
 
         # One collocation interval as an SX function (called N x phases times).
         sX0 = ca.SX.sym("X0", 10)
@@ -287,7 +293,7 @@ class NMPCProblem:
             "phases": self.phases,
             "casadi": ca.__version__,
             "gbmpc": _gbmpc_version(),
-            "version": 7,
+            "version": 8,
         }
         return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
 
@@ -385,7 +391,9 @@ class NMPCProblem:
 
         ``z0`` initial state (stance coordinates), ``dt`` interval length of each phase,
         ``gamma``, ``target`` terminal state, ``s0`` step fraction at the start of each phase
-        (default 0: the swing clearance window is a fraction of the step from its start),
+        (default 0: the swing clearance window is a fraction of the step from its start;
+        :data:`REST` = 2: standing at rest, the clearance applies over the whole horizon but
+        its last point, where s reaches 1),
         ``weights`` factor of each phase's end penalty (default 1).
         """
         wt = np.ones(self.phases) if weights is None else np.asarray(weights, float)
