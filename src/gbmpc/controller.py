@@ -70,11 +70,11 @@ Feedback laws (``law=``, never replacing the paper's silently):
   (:class:`gbmpc.replan.MeasuredStatePlanner`): at every waypoint, touchdown and re-anchor the
   cubic to the planned waypoint is checked from the measured state (contact-valid and
   mode-invariant: :class:`gbmpc.realtime.edge_check.EdgeCheck`, the planner's check for one
-  cubic, compiled, ~13 µs in the loop; with ``reanchor_error`` set, a re-anchor happens only
-  where the measured state is off the cubic by more than that tolerance); if it is not, and
-  whenever the contact QP is active inside an edge (at
-  most every ``replan_min`` s), the next waypoint and its arrival time are re-chosen by
-  ``cost(x → x_j, h) + V(j)`` over the graph's nodes and a time grid.  With no valid
+  cubic, compiled, ~13 µs in the loop; by default a re-anchor happens only where the measured
+  state is off the cubic by more than ``reanchor_error``); if it is not, and whenever the
+  contact QP is active inside an edge (at most every ``replan_min`` s), the next waypoint and
+  its arrival time are re-chosen by ``cost(x → x_j, h) + V(j)`` over the graph's nodes and a
+  time grid.  With no valid
   candidate the current plan is kept; if that happens within ``reanchor_skip_window`` of the
   arrival, re-anchoring is skipped and the rest of the edge tracks the kept cubic with
   feedback on top (``hold_feedback``): the PD of law ``"pd"`` before an interior waypoint, a
