@@ -269,13 +269,9 @@ def _positive(value, name: str, allow_zero: bool = False) -> float:
 def _tolerances(value, name: str) -> tuple[float, float] | None:
     if value is None:
         return None
-    try:
-        a, b = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be None or two positive numbers, got {value!r}") from None
-    if not (math.isfinite(a) and math.isfinite(b) and a > 0.0 and b > 0.0):
+    if isinstance(value, str) or not hasattr(value, "__len__") or len(value) != 2:
         raise ValueError(f"{name} must be None or two positive numbers, got {value!r}")
-    return a, b
+    return _positive(value[0], f"{name}[0]"), _positive(value[1], f"{name}[1]")
 
 
 def _gain(value, name: str) -> np.ndarray:
@@ -873,16 +869,13 @@ class GraphController:
                 seg.t_next = seg.t1  # too close to the arrival to re-anchor (a late call)
                 continue
             if seg.t_next < seg.t1:  # re-anchor inside the edge (law "reanchor")
-                if self._err_on:  # (a contiguous float copy: one compiled signature)
-                    self._xe[:] = x
-                if (
-                    self._err_on
-                    and tracking_error(seg.A, t - seg.t0, self._xe, self._err_q, self._err_qd)
-                    <= 1.0
-                ):
-                    seg.t_next = self._t_next(t, seg.t1)  # on the cubic: keep it
-                    self._reanchors_kept += 1
-                    continue
+                if self._err_on:
+                    self._xe[:] = x  # a contiguous float copy: one compiled signature
+                    e = tracking_error(seg.A, t - seg.t0, self._xe, self._err_q, self._err_qd)
+                    if e <= 1.0:
+                        seg.t_next = self._t_next(t, seg.t1)  # on the cubic: keep it
+                        self._reanchors_kept += 1
+                        continue
                 if self._planner is not None and not self._plan_valid(
                     x, seg.src, seg.dst, seg.t1 - t, self.reanchor_tolerance
                 ):

@@ -8,6 +8,7 @@ from scipy.optimize import brentq, minimize
 from gbmpc import constraints as cons
 from gbmpc.gait.problem import leg_ik
 from gbmpc.gait.result import Gait, Waypoint
+from gbmpc.validation import check_real
 
 __all__ = ["CycleController", "rest_posture", "stand_still", "run_design"]
 
@@ -162,14 +163,15 @@ def rest_posture(
     ndarray (5,)
         The posture q [rad].
     """
-    lo, hi = (float(v) for v in lift)
-    if not (np.isfinite(lo) and np.isfinite(hi) and 0.0 < lo <= hi):
-        raise ValueError(f"lift must be (min, max) with 0 < min <= max [m], got {lift!r}")
-    for name, v in (("reach", reach), ("com_window", com_window), ("torso_max", torso_max)):
-        if not (np.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be positive, got {v!r}")
-    if not (np.isfinite(knee) and knee >= 0):
-        raise ValueError(f"knee must be >= 0 rad, got {knee!r}")
+    lo, hi = (
+        check_real(v, f"lift[{i}]", 0.0, None, lo_open=True, unit="m") for i, v in enumerate(lift)
+    )
+    if lo > hi:
+        raise ValueError(f"lift must be (min, max) with min <= max [m], got {lift!r}")
+    reach = check_real(reach, "reach", 0.0, None, lo_open=True, unit="m")
+    com_window = check_real(com_window, "com_window", 0.0, None, lo_open=True, unit="m")
+    torso_max = check_real(torso_max, "torso_max", 0.0, None, lo_open=True, unit="rad")
+    knee = check_real(knee, "knee", 0.0, None, unit="rad")
     zero = np.zeros(5)
 
     def effort(q):
