@@ -4,7 +4,7 @@ Mode invariance: the same verdicts as the batched certificate
 (:func:`gbmpc.transition.mode_invariance_ok_unchecked`) on random edges from perturbed graph
 states, with and without subdivision, and every certified edge's swing ankle above the ground
 on a dense grid of the biped's own kinematics.  Contact: the compiled closed-form stance
-wrench against Pinocchio's (RNEA and centre of mass, through StanceDynamics) at 1e-12 on
+wrench against Pinocchio's (RNEA and centre of mass, through Biped) at 1e-12 on
 several robots, against statics (at rest the CoP is under the centre of mass), and the
 check's violation against the planner's batched one (generated kernels).
 """
@@ -117,12 +117,21 @@ ROBOTS = [
 ]  # fmt: skip
 
 
+def pinocchio_wrench(biped: Biped, mode: str, q, qd, v) -> np.ndarray:
+    """(F_x, N, m_a) from Pinocchio alone: RNEA (Biped.inverse_dynamics) for the ankle torque,
+    the centre-of-mass acceleration (Biped.ground_reaction) for the force."""
+    u = biped.inverse_dynamics(q, qd, v, mode)
+    fx, fn = biped.ground_reaction(q, qd, v, mode).force
+    ankle = 4 if mode == "L" else 5
+    return np.array([fx, fn, u[ankle] + biped.params.ankle_height * fx])
+
+
 @pytest.mark.parametrize("params", ROBOTS, ids=["paper", "ankle_height", "asymmetric"])
 def test_compiled_wrench_equals_pinocchio(params):
     """(F_x, N, m_a) of the closed form (momentum balance about the stance ankle) equal
     Pinocchio's RNEA + centre-of-mass acceleration at 1e-12, both modes, random states."""
     biped = Biped(params)
-    dyn, chk = StanceDynamics(biped), EdgeCheck(StanceDynamics(biped), 10.0, 0.8, 0.01)
+    chk = EdgeCheck(StanceDynamics(biped), 10.0, 0.8, 0.01)
     rng = np.random.default_rng(11)
     w = np.zeros(3)
     worst = 0.0
@@ -130,10 +139,10 @@ def test_compiled_wrench_equals_pinocchio(params):
         q = rng.uniform(-1.2, 1.2, 5)
         qd, v = rng.normal(0.0, 3.0, 5), rng.normal(0.0, 40.0, 5)
         for mode in ("L", "R"):
-            dyn.inverse_dynamics(mode, q, qd, v, wrench=True)
+            ref = pinocchio_wrench(biped, mode, q, qd, v)
             _compiled.wrench(chk._p, q, qd, v, mode == "L", w)
-            scale = biped.total_mass * params.gravity + np.abs(dyn.wrench).max()
-            worst = max(worst, np.abs(w - dyn.wrench).max() / scale)
+            scale = biped.total_mass * params.gravity + np.abs(ref).max()
+            worst = max(worst, np.abs(w - ref).max() / scale)
     assert worst < 1e-12
 
 

@@ -115,6 +115,63 @@ def test_inverse_dynamics_then_forward_dynamics_returns_the_acceleration(mode, p
         np.testing.assert_allclose(biped.forward_dynamics(q, qd, u_pin, mode), v, atol=1e-9)
 
 
+ROBOTS = [
+    BipedParams(),
+    BipedParams(ankle_height=0.07, foot_toe=0.2, foot_heel=0.05),
+    BipedParams(
+        m_body=31.0, m_thigh=6.5, m_shank=3.2, l_body=0.7, l_thigh=0.45, l_shank=0.38,
+        c_body=0.35, c_thigh=0.42, c_shank=0.61, I_body=1.9, I_thigh=0.21, I_shank=0.05,
+        ankle_height=0.04, gravity=9.7,
+    ),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("params", ROBOTS, ids=["paper", "ankle_height", "asymmetric"])
+def test_compiled_inverse_dynamics_equals_pinocchio(params):
+    """u and (F_x, N, m_a) of the compiled Newton–Euler pass equal Pinocchio's RNEA
+    (Biped.inverse_dynamics) and centre-of-mass acceleration (Biped.ground_reaction) at 1e-12
+    (scale-aware), both modes, both entry points (paper and Pinocchio coordinates of v)."""
+    biped = Biped(params)
+    dyn = StanceDynamics(biped)
+    rng = np.random.default_rng(21)
+    worst_u = worst_w = 0.0
+    for _ in range(300):
+        q = rng.uniform(-1.2, 1.2, 5)
+        qd, v = rng.normal(0.0, 3.0, 5), rng.normal(0.0, 40.0, 5)
+        for mode in ("L", "R"):
+            u_ref = biped.inverse_dynamics(q, qd, v, mode)
+            fx, fn = biped.ground_reaction(q, qd, v, mode).force
+            ankle = 4 if mode == "L" else 5
+            w_ref = np.array([fx, fn, u_ref[ankle] + params.ankle_height * fx])
+            u_scale = 1.0 + np.abs(u_ref).max()
+            w_scale = biped.total_mass * params.gravity + np.abs(w_ref).max()
+            u = dyn.inverse_dynamics(mode, q, qd, v, wrench=True)
+            worst_u = max(worst_u, np.abs(u - u_ref).max() / u_scale)
+            worst_w = max(worst_w, np.abs(dyn.wrench - w_ref).max() / w_scale)
+            assert (dyn.fx, dyn.fn, dyn.ma) == tuple(dyn.wrench)
+            dyn.to_pin(mode, v[None, :], dyn.v_pin[None, :])
+            u = dyn.inverse_dynamics_pin(mode, np.r_[q, qd], wrench=True)
+            worst_u = max(worst_u, np.abs(u - u_ref).max() / u_scale)
+            worst_w = max(worst_w, np.abs(dyn.wrench - w_ref).max() / w_scale)
+    assert worst_u < 1e-12
+    assert worst_w < 1e-12
+
+
+def test_compiled_inverse_dynamics_is_mirror_symmetric():
+    """Mode R of the mirrored state (legs swapped) needs the mirrored input of mode L."""
+    dyn = StanceDynamics(BIPED)
+    rng = np.random.default_rng(22)
+    idx = [0, 2, 1, 4, 3]
+    uidx = [1, 0, 3, 2, 5, 4]  # u = (hip_l, hip_r, knee_l, knee_r, ankle_l, ankle_r), swapped
+    for _ in range(100):
+        q, qd, v = rng.uniform(-1.0, 1.0, 5), rng.normal(0.0, 3.0, 5), rng.normal(0.0, 30.0, 5)
+        ul = dyn.inverse_dynamics("L", q, qd, v).copy()
+        wl = dyn.wrench.copy()
+        ur = dyn.inverse_dynamics("R", q[idx], qd[idx], v[idx]).copy()
+        np.testing.assert_allclose(ur[uidx], ul, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(dyn.wrench, wl, rtol=1e-12, atol=1e-9)
+
+
 def test_standing_still_the_foot_carries_the_weight_under_the_com():
     """q̇ = 0, q̈ = 0: N = m g, F_x = 0, CoP = horizontal CoM offset from the ankle (by hand)."""
     dyn = StanceDynamics(BIPED)

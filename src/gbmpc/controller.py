@@ -106,9 +106,10 @@ arises.  ``on_impact`` drops the segments that started after the touchdown (at t
 beyond it).
 
 Hot path: ``update`` within an edge validates nothing (``reset`` did), does one affine
-evaluation of ``v*`` and one Pinocchio RNEA with preallocated buffers (the contact laws add
-one centre-of-mass pass, and on ticks where a limit is active one CRBA, one CoM Jacobian and
-one 5×5 DAQP solve; law ``"mpc"`` for 0.25 s after a touchdown the swing lift's height test,
+evaluation of ``v*`` and one compiled inverse-dynamics pass that also gives the stance wrench
+(:class:`~gbmpc.realtime.dynamics.StanceDynamics`, held to Pinocchio's RNEA at 1e-12), with
+preallocated buffers (the contact laws add, on ticks where a limit is active, one CRBA, one
+CoM Jacobian and one 5×5 DAQP solve; law ``"mpc"`` for 0.25 s after a touchdown the swing lift's height test,
 a few trigonometric functions on Python floats), and returns an internal (6,) buffer that the
 next call overwrites; starting an edge allocates its segment record and a log entry.
 """

@@ -1,22 +1,27 @@
 """Stance dynamics for the 1 kHz path: the one inverse-dynamics implementation and the
 contact wrench it implies.
 
-In stance mode I the robot is a fixed-base tree rooted at the stance ankle (Pinocchio model
-``q_pin = T q``).  For a commanded acceleration ``v`` (5,) at the measured ``(q, q̇)``:
+In stance mode I the robot is a fixed-base tree rooted at the stance ankle.  For a commanded
+acceleration ``v`` (5,) at the measured ``(q, q̇)``:
 
-* inverse dynamics (eq. 5): ``u_I = B_I⁻¹ Tᵀ RNEA(T q, T q̇, T v)``, returned as the full
+* inverse dynamics (eq. 5): ``u_I = B_I⁻¹ (M_I(q) v + h_I(q, q̇))``, returned as the full
   6-vector ``u`` with the swing-ankle torque 0 (massless swing foot);
-* the stance-foot force ``F = m (a_com − g)`` from Pinocchio's centre-of-mass acceleration
-  (``pin.centerOfMass`` with the acceleration), ``N = F_y``;
+* the stance-foot force ``F = m (a_com − g)``, ``N = F_y``;
 * the stance-ankle moment ``m_a = τ_ankle + a F_x`` (``a`` the ankle height) and the centre of
   pressure ``d = −m_a / N`` forward of the ankle.
 
-All three are affine in ``v``: ``τ_pin(v + δ) = τ_pin(v) + M_pin T δ`` and
-``a_com(v + δ) = a_com(v) + J_com T δ``; :meth:`StanceDynamics.wrench_map` returns the rows
-``(F_x, N, m_a)`` of that map (used by the contact QP).
+All three come from one compiled Newton–Euler pass (:func:`gbmpc.realtime._stance.stance_input`,
+~1 µs; a test holds it to Pinocchio's RNEA and centre of mass at 1e-12).  All three are affine
+in ``v``: ``u(v + δ) = u(v) + P_id M_pin T δ`` and ``a_com(v + δ) = a_com(v) + J_com T δ``;
+:meth:`StanceDynamics.wrench_map` returns the rows ``(F_x, N, m_a)`` of that map from
+Pinocchio's CRBA and centre-of-mass Jacobian (used by the contact QP, on the ticks where a
+limit is hit).
 
-Each instance owns its Pinocchio ``Data`` (Model/Data split) and its buffers: nothing is
-validated or allocated per call apart from Pinocchio's own return arrays.
+The reference of the controller is kept in Pinocchio's coordinates of the mode
+(``q_pin = T q``, :meth:`StanceDynamics.to_pin`), the input of
+:meth:`StanceDynamics.inverse_dynamics_pin`.  Each instance owns its Pinocchio ``Data``
+(Model/Data split) and its buffers: nothing is validated or allocated per call apart from
+Pinocchio's own return arrays in :meth:`~StanceDynamics.wrench_map`.
 """
 
 from __future__ import annotations
@@ -25,12 +30,14 @@ import numpy as np
 import pinocchio as pin
 
 from gbmpc.model import MODES, Biped
+from gbmpc.model.kernels import param_vector
+from gbmpc.realtime._stance import stance_input
 
 __all__ = ["StanceDynamics"]
 
 
 class _Mode:
-    __slots__ = ("model", "data", "T", "TT", "T2", "P_id", "ankle", "ui")
+    __slots__ = ("model", "data", "T", "TT", "Tinv", "P_id", "P", "ankle", "ui", "left")
 
     def __init__(self, biped: Biped, mode: str) -> None:
         mm = biped.stance_model(mode)
@@ -38,8 +45,11 @@ class _Mode:
         self.data = mm.model.createData()
         self.T = np.ascontiguousarray(mm.T)
         self.TT = np.ascontiguousarray(mm.T.T)
-        self.T2 = np.kron(np.eye(2), self.T)  # (10, 10): x -> (T q, T q̇)
+        self.Tinv = np.ascontiguousarray(np.linalg.inv(mm.T))  # v = T⁻¹ v_pin
         self.P_id = np.ascontiguousarray(mm.P_id)  # (6, 5): u = P_id τ_pin
+        # u = P Q for the generalised force Q = M_I v + h_I of the paper's q (τ_pin = T⁻ᵀ Q)
+        self.P = np.ascontiguousarray(mm.P_id @ self.Tinv.T)
+        self.left = mode == "L"
         self.ui = np.asarray(mm.u_index)
         self.ankle = int(mm.u_index[4])  # index of the stance-ankle torque in u
 
@@ -67,13 +77,14 @@ class StanceDynamics:
         self.gravity = float(p.gravity)
         self.ankle_height = float(p.ankle_height)
         self._m = {md: _Mode(biped, md) for md in MODES}
-        self._xp = np.zeros(10)  # (T q, T q̇): Pinocchio coordinates
-        self._qp = self._xp[:5]
-        self._qdp = self._xp[5:]
+        self._p = np.array(param_vector(p), dtype=float)  # the kernel's robot parameters
+        self._eye = np.eye(5)
+        self._qp = np.zeros(5)  # T q of the last inverse dynamics (the QP's configuration)
+        self._x = np.zeros(10)
+        self._v = np.zeros(5)
         #: the commanded acceleration in Pinocchio coordinates (T v), input of
         #: :meth:`inverse_dynamics_pin`
         self.v_pin = np.zeros(5)
-        self._vp = self.v_pin
         self.u = np.zeros(6)
         #: (F_x [N], N [N], m_a [N m]) of the last :meth:`inverse_dynamics` with wrench=True
         self.wrench = np.zeros(3)
@@ -85,20 +96,21 @@ class StanceDynamics:
         self._lower = np.tril(np.ones((5, 5), dtype=bool), -1)
         self._tau = np.zeros(5)
         self._du = np.zeros(6)
-
-    def _load(self, md: _Mode, q, qd, v) -> None:
-        np.dot(md.T, q, out=self._qp)
-        np.dot(md.T, qd, out=self._qdp)
-        np.dot(md.T, v, out=self._vp)
+        # compile the kernel now (once per process), never inside the control loop
+        self.inverse_dynamics("L", self._v, self._v, self._v)
 
     def inverse_dynamics(self, mode: str, q, qd, v, wrench: bool = False) -> np.ndarray:
-        """u (6,) [N m] giving q̈ = v at (q, q̇) in ``mode`` (eq. 5); optionally the wrench.
+        """u (6,) [N m] giving q̈ = v at (q, q̇) in ``mode`` (eq. 5); also the wrench.
 
-        With ``wrench=True`` also fills :attr:`wrench` = (F_x, N, m_a) of that motion.
+        Fills :attr:`wrench` = (F_x, N, m_a) of that motion (and :attr:`fx`, :attr:`fn`,
+        :attr:`ma`) whatever ``wrench`` says (it costs nothing extra; the argument is kept for
+        the callers that state what they read).
         """
-        md = self._m[mode]
-        self._load(md, q, qd, v)
-        return self._solve(md, wrench)
+        x = self._x
+        x[:5] = q
+        x[5:] = qd
+        self._v[:] = v
+        return self._solve(self._m[mode], x, self._v, self._eye)
 
     def inverse_dynamics_pin(self, mode: str, x: np.ndarray, wrench: bool = False) -> np.ndarray:
         """u (6,) [N m] for the state ``x`` (10,) and the acceleration in :attr:`v_pin`.
@@ -108,28 +120,19 @@ class StanceDynamics:
         controller, whose reference is stored in those coordinates.
         """
         md = self._m[mode]
-        np.dot(md.T2, x, out=self._xp)
-        return self._solve(md, wrench)
+        self._x[:] = x  # a contiguous float copy: one compiled signature whatever the plant
+        return self._solve(md, self._x, self.v_pin, md.Tinv)
+
+    def _solve(self, md: _Mode, x: np.ndarray, v: np.ndarray, V: np.ndarray) -> np.ndarray:
+        self.fx, self.fn, self.ma = stance_input(
+            self._p, x, v, V, md.P, md.T, md.ankle, self.ankle_height, md.left, self.u,
+            self.wrench, self._qp,
+        )  # fmt: skip
+        return self.u
 
     def to_pin(self, mode: str, rows: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Rows of accelerations (k, 5) in Pinocchio coordinates (``rows Tᵀ``) into ``out``."""
         return np.dot(rows, self._m[mode].TT, out=out)
-
-    def _solve(self, md: _Mode, wrench: bool) -> np.ndarray:
-        tau = pin.rnea(md.model, md.data, self._qp, self._qdp, self._vp)
-        u = self.u
-        np.dot(md.P_id, tau, out=u)
-        if wrench:
-            pin.centerOfMass(md.model, md.data, self._qp, self._qdp, self._vp)
-            ax, ay, _ = md.data.acom[0].tolist()  # Python floats: cheaper scalar arithmetic
-            self.fx = fx = self.mass * ax
-            self.fn = fn = self.mass * (ay + self.gravity)
-            self.ma = ma = u.item(md.ankle) + self.ankle_height * fx
-            w = self.wrench
-            w[0] = fx
-            w[1] = fn
-            w[2] = ma
-        return u
 
     def wrench_map(self, mode: str, q=None) -> np.ndarray:
         """Rows G (3, 5) with d(F_x, N, m_a) = G δ for a change δ of the acceleration.
