@@ -206,6 +206,32 @@ def test_valid_is_contact_and_invariance(graph):
     assert seen == {True, False}
 
 
+def test_fit_valid_is_the_fit_then_the_check(graph):
+    """The fused fit + check writes the cubic of the numpy fit (CubicFitter, a BLAS product) to
+    1e-12, meets the boundary conditions, and gives the verdict of ``valid`` on it, both
+    outcomes."""
+    from gbmpc.realtime.cubic import fit_cubic
+
+    chk = _check()
+    K, ref_K = np.zeros((6, 5)), np.zeros((6, 5))
+    seen = set()
+    for x0, x1, h, mode, pre, _ in _cases(graph, 300, seed=19, noise=(0.01, 0.1)):
+        x0 = np.asfortranarray(x0)  # any layout of the measured state
+        for tol in (0.0, 0.05):
+            ok = chk.fit_valid(x0, np.ascontiguousarray(x1), h, K, mode == "L", pre, tol)
+            fit_cubic(x0, x1, h, ref_K)
+            scale = 1.0 + np.abs(ref_K).max(axis=1, keepdims=True)
+            assert np.all(np.abs(K - ref_K) <= 1e-12 * scale)
+            assert ok == chk.valid(K[:4].copy(), h, mode, pre, tol)
+            seen.add(ok)
+    # the fit meets the boundary conditions: q*(h) = q1, q̇*(h) = q̇1
+    tau = np.array([1.0, h, h * h, h**3])
+    np.testing.assert_allclose(tau @ K[:4], x1[:5], atol=1e-9)
+    np.testing.assert_allclose(np.array([0.0, 1.0, 2 * h, 3 * h * h]) @ K[:4], x1[5:], atol=1e-9)
+    np.testing.assert_array_equal(K[4:], np.array([2.0, 6.0])[:, None] * K[2:4])
+    assert seen == {True, False}
+
+
 def test_contact_violation_equals_the_planners(graph):
     """The violation from the compiled stance wrench at the planner's samples equals the
     planner's from the generated kernels; the early exit keeps the yes/no answer."""

@@ -109,9 +109,10 @@ Hot path: ``update`` within an edge validates nothing (``reset`` did), does one 
 evaluation of ``v*`` and one compiled inverse-dynamics pass that also gives the stance wrench
 (:class:`~gbmpc.realtime.dynamics.StanceDynamics`, held to Pinocchio's RNEA at 1e-12), with
 preallocated buffers (the contact laws add, on ticks where a limit is active, one CRBA, one
-CoM Jacobian and one 5×5 DAQP solve; law ``"mpc"`` for 0.25 s after a touchdown the swing lift's height test,
-a few trigonometric functions on Python floats), and returns an internal (6,) buffer that the
-next call overwrites; starting an edge allocates its segment record and a log entry.
+CoM Jacobian and one 5×5 DAQP solve; law ``"mpc"`` for 0.25 s after a touchdown the swing
+lift's height test, a few trigonometric functions on Python floats), and returns an internal
+(6,) buffer that the next call overwrites; starting an edge allocates its segment record and
+a log entry.
 """
 
 from __future__ import annotations
@@ -421,7 +422,7 @@ class GraphController:
         self._schedule = self._check_schedule(schedule)
         # graph arrays
         E = graph.edges
-        self._X = graph.states
+        self._X = np.array(graph.states, dtype=float, order="C")  # writable rows: the check's x1
         self._modes = graph.modes
         self._kinds = graph.kinds
         self._dst = E.dst
@@ -430,6 +431,8 @@ class GraphController:
         # the same as Python lists, for the scalar lookups of a decision
         self._mode_of = graph.modes.tolist()
         self._kind_of = graph.kinds.tolist()
+        self._left_of = [m == "L" for m in self._mode_of]
+        self._pre_of = [k == "pre_impact" for k in self._kind_of]
         self._dst_of = E.dst.tolist()
         self._h_of = E.h.tolist()
         self._imp_of = E.is_impact.tolist()
@@ -822,9 +825,8 @@ class GraphController:
         accepted as valid.
         """
         tic = time.perf_counter()
-        A = self._fitter.fit(x, self._X[dst], h, self._Kc)[:4]
-        valid = self._check.valid(
-            A, h, self._mode_of[node], self._kind_of[dst] == "pre_impact", tol
+        valid = self._check.fit_valid(
+            x, self._X[dst], h, self._Kc, self._left_of[node], self._pre_of[dst], tol
         )
         self.decision_times.append(time.perf_counter() - tic)
         return valid

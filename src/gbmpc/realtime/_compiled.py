@@ -32,6 +32,7 @@ from gbmpc.model.kernels import PARAM_NAMES
 __all__ = [
     "PARAMS",
     "contact_violation",
+    "fit_valid",
     "invariant",
     "scratch_size",
     "stack_rows",
@@ -348,6 +349,29 @@ def valid(p, A, h, stance_left, pre, c, tol, scr, stack):
     if contact_violation(p, A, h, stance_left, c, tol, scr) > tol:
         return False
     return invariant(p, A, h, stance_left, pre, scr, stack)
+
+
+@njit(cache=False, nogil=True)
+def fit_valid(p, x0, x1, h, K, stance_left, pre, c, tol, scr, stack):
+    """The cubic from ``x0`` to ``x1`` (10,) in ``h`` s into ``K`` (6, 5), then :func:`valid`.
+
+    ``K`` gets the rows of :class:`gbmpc.realtime.cubic.CubicFitter` (a0 … a3, c2 = 2 a2,
+    c3 = 6 a3) by the Hermite basis on scalars; the check reads ``K[:4]``.
+    """
+    r = 1.0 / h
+    r2 = r * r
+    r3 = r2 * r
+    for j in range(5):
+        q0, qd0, q1, qd1 = x0[j], x0[5 + j], x1[j], x1[5 + j]
+        a2 = -3.0 * r2 * q0 - 2.0 * r * qd0 + 3.0 * r2 * q1 - r * qd1
+        a3 = 2.0 * r3 * q0 + r2 * qd0 - 2.0 * r3 * q1 + r2 * qd1
+        K[0, j] = q0
+        K[1, j] = qd0
+        K[2, j] = a2
+        K[3, j] = a3
+        K[4, j] = 2.0 * a2
+        K[5, j] = 6.0 * a3
+    return valid(p, K[:4], h, stance_left, pre, c, tol, scr, stack)
 
 
 @njit(cache=False, nogil=True)

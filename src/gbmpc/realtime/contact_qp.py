@@ -11,10 +11,10 @@ foot tips.  :class:`ContactQP` instead solves, for the acceleration change ``δ 
 (the centre of pressure ``−m_a / N`` inside the foot with a margin), all five rows affine in δ
 (:meth:`StanceDynamics.wrench_map`), and returns ``u = ID(v + δ)``.  The map δ → (F_x, N, m_a)
 has full row rank (five inputs including the stance ankle), so the QP is always feasible.
-When ``δ = 0`` satisfies the constraints (most ticks) no QP is solved: the one inverse-dynamics
-pass, which gives the wrench too, decides it.  The QP is solved by DAQP (dual active set, exact; chosen by
-measurement: ~5 µs per 5×5 solve from Python against ~14 µs for quadprog and ~44 µs for
-proxsuite on this machine, see ``benchmarks/bench_qp.py``).
+When ``δ = 0`` satisfies the constraints (most ticks) no QP is solved: the one
+inverse-dynamics pass, which gives the wrench too, decides it.  The QP is solved by DAQP (dual
+active set, exact; chosen by measurement: ~5 µs per 5×5 solve from Python against ~14 µs for
+quadprog and ~44 µs for proxsuite on this machine, see ``benchmarks/bench_qp.py``).
 """
 
 from __future__ import annotations

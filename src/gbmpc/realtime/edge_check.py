@@ -22,7 +22,8 @@ loop).  :class:`EdgeCheck` is the same check for one cubic, in compiled kernels
   ``max_depth`` levels), hence the same verdicts — on scalars, one interval at a time
   (depth first, stopping at the first witness).  A test holds both verdicts equal on random
   edges; the batched certificate stays the reference;
-* :meth:`EdgeCheck.valid`: both in one compiled call (the controller's check).
+* :meth:`EdgeCheck.valid`: both in one compiled call; :meth:`EdgeCheck.fit_valid` the fit of
+  the cubic from the measured state and both, in one call (the controller's check).
 
 The kernels are compiled when the first check is built (a few seconds, once per process;
 nothing is cached on disk).  Nothing is validated per call (construction did); buffers are
@@ -133,6 +134,7 @@ class EdgeCheck:
             dtype=float,
         )
         self._scr = np.zeros(_compiled.scratch_size(samples))
+        self._x0 = np.zeros(10)  # contiguous copy of a measured start state (one signature)
         self._stack = np.zeros((_compiled.stack_rows(samples, max_depth), 7))
         # compile the kernels now (once per process), never inside the control loop
         A0 = np.zeros((4, 5))
@@ -140,6 +142,7 @@ class EdgeCheck:
         self.contact_violation(A0, 0.3, "L")
         self.invariant(A0, 0.3, "L", False)
         self.valid(A0, 0.3, "L", False, 0.0)
+        self.fit_valid(self._x0, self._x0, 0.3, np.zeros((6, 5)), True, False, 0.0)
 
     # ------------------------------------------------------------------ contact
     def contact_violation(self, A: np.ndarray, h: float, mode: str, stop: float = math.inf):
@@ -158,6 +161,28 @@ class EdgeCheck:
         return _compiled.valid(
             self._p, A, h, mode == "L", pre_impact_end, self._c, tol, self._scr, self._stack
         )
+
+    def fit_valid(
+        self,
+        x0: np.ndarray,
+        x1: np.ndarray,
+        h: float,
+        out: np.ndarray,
+        stance_left: bool,
+        pre_impact_end: bool,
+        tol: float,
+    ) -> bool:
+        """Fit the cubic from ``x0`` to ``x1`` (10,) in ``h`` s into ``out`` (6, 5), the rows of
+        :meth:`gbmpc.realtime.cubic.CubicFitter.fit`, and :meth:`valid` it, in one compiled
+        call (the controller's check at re-anchors and edge starts; it keeps ``out`` as the
+        segment's cubic).  ``x1`` and ``out`` must be C-contiguous float arrays; ``x0`` is
+        copied.  ``stance_left``: mode "L".
+        """
+        self._x0[:] = x0
+        return _compiled.fit_valid(
+            self._p, self._x0, x1, h, out, stance_left, pre_impact_end, self._c, tol, self._scr,
+            self._stack,
+        )  # fmt: skip
 
     def excess(self, fx, fn, ma) -> tuple:
         """The four limit rows of a stance wrench, > 0 where violated [N]: ``N_min − N``,
