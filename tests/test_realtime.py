@@ -22,6 +22,7 @@ from gbmpc.realtime import Controller
 from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
 from gbmpc.realtime.cubic import eval_cubic, fit_cubic, tracking_error
 from gbmpc.realtime.dynamics import StanceDynamics
+from oracle import PARAMS
 
 BIPED = Biped()
 ROOT = Path(__file__).resolve().parents[1]
@@ -115,18 +116,7 @@ def test_inverse_dynamics_then_forward_dynamics_returns_the_acceleration(mode, p
         np.testing.assert_allclose(biped.forward_dynamics(q, qd, u_pin, mode), v, atol=1e-9)
 
 
-ROBOTS = [
-    BipedParams(),
-    BipedParams(ankle_height=0.07, foot_toe=0.2, foot_heel=0.05),
-    BipedParams(
-        m_body=31.0, m_thigh=6.5, m_shank=3.2, l_body=0.7, l_thigh=0.45, l_shank=0.38,
-        c_body=0.35, c_thigh=0.42, c_shank=0.61, I_body=1.9, I_thigh=0.21, I_shank=0.05,
-        ankle_height=0.04, gravity=9.7,
-    ),
-]  # fmt: skip
-
-
-@pytest.mark.parametrize("params", ROBOTS, ids=["paper", "ankle_height", "asymmetric"])
+@pytest.mark.parametrize("params", list(PARAMS.values()), ids=list(PARAMS))
 def test_compiled_inverse_dynamics_equals_pinocchio(params):
     """u and (F_x, N, m_a) of the compiled Newton–Euler pass equal Pinocchio's RNEA
     (Biped.inverse_dynamics) and centre-of-mass acceleration (Biped.ground_reaction) at 1e-12
