@@ -175,7 +175,8 @@ class EdgeCheck:
         """Fit the cubic from ``x0`` to ``x1`` (10,) in ``h`` s into ``out`` (6, 5), the rows of
         :meth:`gbmpc.realtime.cubic.CubicFitter.fit`, and :meth:`valid` it, in one compiled
         call (the controller's check at re-anchors and edge starts; it keeps ``out`` as the
-        segment's cubic).  ``x1`` and ``out`` must be C-contiguous float arrays; ``x0`` is
+        segment's cubic).  ``x1`` and ``out`` must be writable C-contiguous float arrays (a
+        read-only one is another compiled signature, compiled at its first call); ``x0`` is
         copied.  ``stance_left``: mode "L".
         """
         self._x0[:] = x0
