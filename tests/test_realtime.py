@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from scipy.optimize import nnls
 
 from gbmpc.controller import GraphController
-from gbmpc.model import Biped, BipedParams
+from gbmpc.model import MIRROR_INDEX, Biped, BipedParams
 from gbmpc.realtime import Controller
 from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
 from gbmpc.realtime.cubic import eval_cubic, fit_cubic, tracking_error
@@ -151,7 +151,7 @@ def test_compiled_inverse_dynamics_is_mirror_symmetric():
     """Mode R of the mirrored state (legs swapped) needs the mirrored input of mode L."""
     dyn = StanceDynamics(BIPED)
     rng = np.random.default_rng(22)
-    idx = [0, 2, 1, 4, 3]
+    idx = list(MIRROR_INDEX)
     uidx = [1, 0, 3, 2, 5, 4]  # u = (hip_l, hip_r, knee_l, knee_r, ankle_l, ankle_r), swapped
     for _ in range(100):
         q, qd, v = rng.uniform(-1.0, 1.0, 5), rng.normal(0.0, 3.0, 5), rng.normal(0.0, 30.0, 5)

@@ -23,7 +23,7 @@ Mode R is mode L of the mirrored state (legs swapped), its generalised force mir
 Tests hold ``u`` to Pinocchio's RNEA (:meth:`gbmpc.model.Biped.inverse_dynamics`) and the
 wrench to Pinocchio's centre of mass at 1e-12 (scale-aware), on random states, both modes and
 other robot parameters.  Arguments are not validated (the caller's constructor did); nothing
-is allocated per call.
+is allocated per call but the returned tuple of three floats.
 """
 
 from __future__ import annotations
@@ -84,9 +84,7 @@ def stance_input(p, x, vin, V, P, T, ankle, ah, stance_left, u, w, qp):
     v3 = 0.0
     v4 = 0.0
     for j in range(5):
-        vj = V[0, j] * vin[j]
-        v0 += vj
-    for j in range(5):
+        v0 += V[0, j] * vin[j]
         v1 += V[hs, j] * vin[j]
         v2 += V[hw, j] * vin[j]
         v3 += V[ks, j] * vin[j]

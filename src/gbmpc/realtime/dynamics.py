@@ -37,7 +37,7 @@ __all__ = ["StanceDynamics"]
 
 
 class _Mode:
-    __slots__ = ("model", "data", "T", "TT", "Tinv", "P_id", "P", "ankle", "ui", "left")
+    __slots__ = ("model", "data", "T", "TT", "Tinv", "P_id", "P", "ankle", "left")
 
     def __init__(self, biped: Biped, mode: str) -> None:
         mm = biped.stance_model(mode)
@@ -50,7 +50,6 @@ class _Mode:
         # u = P Q for the generalised force Q = M_I v + h_I of the paper's q (τ_pin = T⁻ᵀ Q)
         self.P = np.ascontiguousarray(mm.P_id @ self.Tinv.T)
         self.left = mode == "L"
-        self.ui = np.asarray(mm.u_index)
         self.ankle = int(mm.u_index[4])  # index of the stance-ankle torque in u
 
 
@@ -86,7 +85,7 @@ class StanceDynamics:
         #: :meth:`inverse_dynamics_pin`
         self.v_pin = np.zeros(5)
         self.u = np.zeros(6)
-        #: (F_x [N], N [N], m_a [N m]) of the last :meth:`inverse_dynamics` with wrench=True
+        #: (F_x [N], N [N], m_a [N m]) of the last inverse dynamics (either entry point)
         self.wrench = np.zeros(3)
         #: the same three as Python floats (the per-tick contact test reads these)
         self.fx = self.fn = self.ma = 0.0
