@@ -392,8 +392,13 @@ def markdown(res: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="1 step per phase, NMPC without jit")
-    ap.add_argument("--graph", type=Path, default=ROOT / "graphs" / "paper.npz")
-    ap.add_argument("--config", type=Path, default=ROOT / "configs" / "paper.toml")
+    ap.add_argument(
+        "--graph",
+        type=Path,
+        default=None,
+        help="a built graph (default: built from --config, cached by its hash)",
+    )
+    ap.add_argument("--config", type=Path, default=ROOT / "configs" / "paper_refined.toml")
     ap.add_argument("--steps-per-phase", type=int, default=3)
     ap.add_argument("--stand-time", type=float, default=1.0)
     ap.add_argument("--settle-time", type=float, default=2.0)

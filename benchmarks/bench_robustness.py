@@ -249,7 +249,7 @@ def main(argv=None) -> int:
         "--sections", default="push,random,paper_run", help="subset of push,random,paper_run"
     )
     ap.add_argument("--jobs", type=int, default=1, help="processes (one law each)")
-    ap.add_argument("--config", default=str(ROOT / "configs" / "paper.toml"))
+    ap.add_argument("--config", default=str(ROOT / "configs" / "paper_refined.toml"))
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "robustness.json"))
     ap.add_argument("--figure", default=None, help="also write the heat map (PNG) here")
     ap.add_argument("--markdown", default=None, help="also write the README tables here")

@@ -10,8 +10,7 @@ import pytest
 
 import oracle
 from gbmpc import constraints as cons
-from gbmpc.gait import Gait, GaitDesign
-from gbmpc.gait.chain import InfeasibleChainError, least_effort_chain
+from gbmpc.gait import Gait, GaitDesign, InfeasibleChainError, least_effort_chain
 from gbmpc.model import Biped, BipedParams
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -150,3 +149,86 @@ def test_bad_input_names_the_field(biped, slow, kw, field):
             grid=args["grid"],
             maxiter=1,
         )
+
+
+# ---------------------------------------------------------------- the shipped refined graph
+REFINED = ROOT / "configs" / "paper_refined.toml"
+
+
+def _refined_waypoints():
+    from gbmpc.graph import GraphSpec
+
+    spec = GraphSpec.from_toml(REFINED)
+    return (
+        spec,
+        [np.concatenate([w["q"], w["qd"]]) for w in spec.extra_waypoints],
+        [w["mode"] for w in spec.extra_waypoints],
+    )
+
+
+def test_shipped_gait_chains_are_mirror_pairs_and_physical_by_the_oracle(biped, slow):
+    """The shipped slow chain (tools/refine_paper_graph.py: a, two waypoints, b', one, c, the
+    mode-R mirror after each) keeps N > 0 and the CoP inside the design's margin along all its
+    cubics, by the independent dynamics, and costs less than the gait's own a -> b -> c."""
+    from gbmpc.model import mirror
+
+    _, X, modes = _refined_waypoints()
+    assert modes[:8] == ["L", "R"] * 4
+    for k in range(0, 8, 2):
+        np.testing.assert_array_equal(X[k + 1], mirror(X[k]))
+    lim = _limits(slow)
+    pp = BipedParams()
+    chain = [slow.x("a"), X[0], X[2], X[4], X[6], slow.x("c")]
+    hs = [slow.T1 / 3] * 3 + [(slow.T - slow.T1) / 2] * 2
+    total = 0.0
+    for k in range(5):
+        total += oracle.exact_cost(pp, chain[k], chain[k + 1], hs[k], "L", nodes=16)
+        for s in np.linspace(0.0, 1.0, 41):
+            q, qd, v = oracle.hermite(chain[k], chain[k + 1], hs[k], s * hs[k])
+            F, cop = oracle.ground_reaction(pp, q, qd, v, "L")
+            assert F[1] >= lim.normal_min * biped.total_mass * pp.gravity * (1 - 1e-3)
+            assert abs(F[0]) <= lim.mu * F[1]
+            assert (
+                -pp.foot_heel + lim.cop_margin - 1e-3 <= cop <= pp.foot_toe - lim.cop_margin + 1e-3
+            )
+    own = oracle.exact_cost(pp, slow.x("a"), slow.x("b"), slow.T1, "L", nodes=16)
+    own += oracle.exact_cost(pp, slow.x("b"), slow.x("c"), slow.T - slow.T1, "L", nodes=16)
+    assert total < 0.9 * own
+
+
+@pytest.mark.slow
+def test_the_refined_graph_cuts_the_paper_runs_effort(biped):
+    """Same scenario, same law (mpc), same plant: the chains lower ∫uᵀu by at least a fifth
+    and the run still completes (10 steps, the same distance to 1 cm)."""
+    from gbmpc.graph import GraphSpec, build_graph
+    from gbmpc.scenario import PaperScenario, run_paper_scenario
+
+    runs = {}
+    for name in ("paper.toml", "paper_refined.toml"):
+        g = build_graph(GraphSpec.from_toml(ROOT / "configs" / name), biped)
+        assert g.check().ok
+        r = run_paper_scenario(g, PaperScenario(law="mpc"), biped=biped, t_final=13.8)
+        runs[name] = r.trajectory
+    base, refined = runs["paper.toml"], runs["paper_refined.toml"]
+    assert not base.fell and not refined.fell
+    assert base.steps == refined.steps == 10
+    assert refined.distance == pytest.approx(base.distance, abs=0.01)
+    assert refined.cost() < 0.8 * base.cost()
+
+
+def test_the_shipped_refined_config_is_not_stale():
+    """Its recorded sources (the paper's config and the gaits) are the files it is read with:
+    after a change to any of them, tools/refine_paper_graph.py must be re-run."""
+    import re
+
+    from gbmpc.fileio import sha256_file
+    from gbmpc.graph import GraphSpec
+
+    lines = re.findall(r"^# source (\S+) sha256 ([0-9a-f]{64})$", REFINED.read_text(), re.M)
+    spec = GraphSpec.from_toml(REFINED)
+    gaits = {Path(spec.gait_path(m)).resolve() for m in spec.motions if m.gait}
+    recorded = {(REFINED.parent / rel).resolve(): h for rel, h in lines}
+    assert (ROOT / "configs" / "paper.toml").resolve() in recorded
+    assert gaits <= set(recorded)
+    for path, h in recorded.items():
+        assert sha256_file(path) == h, f"stale: {path} changed; run tools/refine_paper_graph.py"

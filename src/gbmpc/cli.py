@@ -6,7 +6,8 @@ Sub-commands
     Robot parameters, package versions.
 ``gbmpc demo --out out/``
     The paper's run (IV): load the graph (default ``out/paper_graph.npz``, rebuilt from the
-    shipped ``configs/paper.toml`` when missing or when the config or a gait file changed;
+    shipped ``configs/paper_refined.toml`` — the paper's graph plus least-effort chains of
+    waypoints — when missing or when the config or a gait file changed;
     an explicit ``--graph`` that is stale is refused), simulate stand → slow → fast → slow →
     stand (three steps each), write Fig. 4–7 analogues, joint plots, ``walk.gif`` and
     ``summary.json`` to ``--out``.  Shipped files resolve against the package data or the
@@ -47,6 +48,11 @@ __all__ = ["main", "build_parser", "shipped_file"]
 
 #: Exit status of a user error (bad input), an internal failure and Ctrl-C.
 EXIT_USAGE, EXIT_INTERNAL, EXIT_INTERRUPT = 2, 1, 130
+
+
+#: The demo's graph: the paper's (configs/paper.toml) plus least-effort chains of waypoints
+#: (gbmpc.gait.chain, written by tools/refine_paper_graph.py).
+DEMO_CONFIG = "configs/paper_refined.toml"
 
 
 def shipped_file(rel: str) -> Path:
@@ -253,7 +259,7 @@ def _cmd_demo(args) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError("is not a directory (allowed: an output folder)", "--out", out)
-    config = Path(args.config) if args.config else shipped_file("configs/paper.toml")
+    config = Path(args.config) if args.config else shipped_file(DEMO_CONFIG)
     graph_path = Path(args.graph) if args.graph else out / "paper_graph.npz"
     check_target(graph_path, "graph file")
     for name in ("summary.json", "transition.png"):
@@ -505,7 +511,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--config",
         default=None,
-        help="graph spec to build from (default: the shipped configs/paper.toml; speed-ramp: "
+        help=f"graph spec to build from (default: the shipped {DEMO_CONFIG}, the paper's graph "
+        "plus least-effort chains; configs/paper.toml: the paper's graph alone; speed-ramp: "
         "configs/speeds.toml)",
     )
     p.add_argument(

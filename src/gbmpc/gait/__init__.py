@@ -30,7 +30,8 @@ Modules: ``design`` (GaitDesign), ``result`` (Gait, JSON schema ``gbmpc.gait/1``
 (parameterisation, batched evaluation), ``optimize``, ``speed`` (gaits for a target speed:
 speed as an equality constraint, effort per distance, continuation along speed),
 ``motions`` (III-F cycle controller, stand-still, the ``gbmpc gait`` entry
-:func:`run_design`).
+:func:`run_design`), ``chain`` (least-effort chains of waypoints: richer edges for a graph,
+beyond the paper).
 
 JSON schema ``gbmpc.gait/1``::
 
@@ -44,6 +45,7 @@ T1 = T = the self-loop time).
 
 from __future__ import annotations
 
+from gbmpc.gait.chain import Chain, InfeasibleChainError, least_effort_chain
 from gbmpc.gait.design import (
     COSTS,
     PROFILES,
@@ -101,4 +103,7 @@ __all__ = [
     "design_for_speed",
     "speed_base",
     "speed_family",
+    "Chain",
+    "InfeasibleChainError",
+    "least_effort_chain",
 ]
