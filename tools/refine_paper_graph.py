@@ -16,6 +16,7 @@ the same file.
 
     .venv/bin/python tools/refine_paper_graph.py                    # configs/paper_refined.toml
     .venv/bin/python tools/refine_paper_graph.py --out /tmp/r.toml
+    .venv/bin/python tools/refine_paper_graph.py --gaits slow --out /tmp/s.toml  # no fast chain
 """
 
 from __future__ import annotations
@@ -41,7 +42,9 @@ def _fmt(v) -> str:
     return "[" + ", ".join(repr(float(x)) for x in v) + "]"
 
 
-def chains(base_config: Path, log=print) -> tuple[list[dict], list[float], dict]:
+def chains(
+    base_config: Path, log=print, gaits=("slow", "fast")
+) -> tuple[list[dict], list[float], dict]:
     """The chains' waypoints (tables of ``extra_waypoints``), their edge times and a report."""
     import numpy as np
 
@@ -54,7 +57,7 @@ def chains(base_config: Path, log=print) -> tuple[list[dict], list[float], dict]
     graph = build_graph(spec, biped)
     names = list(graph.names)
     motions = {m.name: m for m in spec.motions}
-    gaits = {n: Gait.from_json(spec.gait_path(motions[n])) for n in ("slow", "fast", "stand")}
+    gait_files = {n: Gait.from_json(spec.gait_path(motions[n])) for n in ("slow", "fast", "stand")}
     x = {n: graph.states[names.index(n)] for n in names}
     wps, times, report = [], set(), {}
 
@@ -78,13 +81,15 @@ def chains(base_config: Path, log=print) -> tuple[list[dict], list[float], dict]
                 wps.append({"q": m[:5], "qd": m[5:], "mode": "R"})
 
     for motion, splits in GAIT_SPLITS:
-        g = gaits[motion]
+        if motion not in gaits:
+            continue
+        g = gait_files[motion]
         lim = GaitDesign.from_dict(g.design).limits()
         path = np.array([x[f"{motion}.{k}"] for k in "abc"])
         ch = least_effort_chain(biped, path, [g.T1, g.T - g.T1], splits, lim, phase=(0.0, 1.0))
         add(motion, ch, True)
 
-    slow = gaits["slow"]
+    slow = gait_files["slow"]
     lim = GaitDesign.from_dict(slow.design).limits()
     stand = x["stand.a"]
     # start: the swing foot is already lifted at rest, so the clearance applies from the start
@@ -161,12 +166,19 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "configs" / "paper.toml"))
     ap.add_argument("--out", default=str(ROOT / "configs" / "paper_refined.toml"))
+    ap.add_argument(
+        "--gaits", default="slow,fast", help="gaits whose half cycle is chained (slow,fast)"
+    )
     args = ap.parse_args(argv)
     from gbmpc.fileio import atomic_write_bytes
 
     t0 = time.perf_counter()
     print(f"least-effort chains of {args.config}:")
-    wps, times, _ = chains(Path(args.config))
+    gaits = tuple(g.strip() for g in args.gaits.split(",") if g.strip())
+    bad = sorted(set(gaits) - {m for m, _ in GAIT_SPLITS})
+    if bad:
+        ap.error(f"--gaits: unknown {bad} (allowed: slow, fast)")
+    wps, times, _ = chains(Path(args.config), gaits=gaits)
     text = render(Path(args.config), wps, times, Path(args.out))
     atomic_write_bytes(Path(args.out), text.encode())
     print(
