@@ -159,11 +159,8 @@ def _refined_waypoints():
     from gbmpc.graph import GraphSpec
 
     spec = GraphSpec.from_toml(REFINED)
-    return (
-        spec,
-        [np.concatenate([w["q"], w["qd"]]) for w in spec.extra_waypoints],
-        [w["mode"] for w in spec.extra_waypoints],
-    )
+    X = [np.concatenate([w["q"], w["qd"]]) for w in spec.extra_waypoints]
+    return X, [w["mode"] for w in spec.extra_waypoints]
 
 
 def test_shipped_gait_chains_are_mirror_pairs_and_physical_by_the_oracle(biped, slow):
@@ -172,7 +169,7 @@ def test_shipped_gait_chains_are_mirror_pairs_and_physical_by_the_oracle(biped, 
     cubics, by the independent dynamics, and costs less than the gait's own a -> b -> c."""
     from gbmpc.model import mirror
 
-    _, X, modes = _refined_waypoints()
+    X, modes = _refined_waypoints()
     assert modes[:8] == ["L", "R"] * 4
     for k in range(0, 8, 2):
         np.testing.assert_array_equal(X[k + 1], mirror(X[k]))

@@ -42,10 +42,8 @@ def _fmt(v) -> str:
     return "[" + ", ".join(repr(float(x)) for x in v) + "]"
 
 
-def chains(
-    base_config: Path, log=print, gaits=("slow", "fast")
-) -> tuple[list[dict], list[float], dict]:
-    """The chains' waypoints (tables of ``extra_waypoints``), their edge times and a report."""
+def chains(base_config: Path, log=print, gaits=("slow", "fast")) -> tuple[list[dict], list[float]]:
+    """The chains' waypoints (tables of ``extra_waypoints``) and their edge times."""
     import numpy as np
 
     from gbmpc.gait import Gait, GaitDesign, least_effort_chain
@@ -57,18 +55,11 @@ def chains(
     graph = build_graph(spec, biped)
     names = list(graph.names)
     motions = {m.name: m for m in spec.motions}
-    gait_files = {n: Gait.from_json(spec.gait_path(motions[n])) for n in ("slow", "fast", "stand")}
+    gait_files = {n: Gait.from_json(spec.gait_path(motions[n])) for n in ("slow", "fast")}
     x = {n: graph.states[names.index(n)] for n in names}
-    wps, times, report = [], set(), {}
+    wps, times = [], set()
 
     def add(name, ch, both_modes):
-        report[name] = {
-            "cost_start": ch.cost_start,
-            "cost": ch.cost,
-            "margin": ch.margin,
-            "iterations": ch.iterations,
-            "durations": ch.durations.tolist(),
-        }
         log(
             f"  {name:6s} {ch.cost_start:8.1f} -> {ch.cost:8.1f} (N m)^2 s, "
             f"{len(ch.states)} waypoints, margin {ch.margin:.3g}, {ch.iterations} it"
@@ -117,7 +108,7 @@ def chains(
     for t in sorted(times):
         if not merged or t - merged[-1] > 1e-9:
             merged.append(t)
-    return wps, merged, report
+    return wps, merged
 
 
 def render(base_config: Path, wps, times, out: Path) -> str:
@@ -178,7 +169,7 @@ def main(argv=None) -> int:
     bad = sorted(set(gaits) - {m for m, _ in GAIT_SPLITS})
     if bad:
         ap.error(f"--gaits: unknown {bad} (allowed: slow, fast)")
-    wps, times, _ = chains(Path(args.config), gaits=gaits)
+    wps, times = chains(Path(args.config), gaits=gaits)
     text = render(Path(args.config), wps, times, Path(args.out))
     atomic_write_bytes(Path(args.out), text.encode())
     print(

@@ -186,7 +186,6 @@ def least_effort_chain(
     maxiter = val.check_int(maxiter, "maxiter", 1, 100000)
     tol = val.check_real(tol, "tol", 0.0, 10.0)
     restarts = val.check_int(restarts, "restarts", 0, 100)
-    Rm = None if R is None else np.asarray(R, dtype=float)
 
     z0, times = _knots(path, durations, splits)
     h = np.diff(times)
@@ -200,7 +199,7 @@ def least_effort_chain(
 
     def cost(z):
         X = chain_states(z)
-        return float(np.sum(exact_cost(biped, X[:-1], X[1:], h, "L", R=Rm)))
+        return float(np.sum(exact_cost(biped, X[:-1], X[1:], h, "L", R=R)))
 
     def margins(z):
         X = chain_states(z)
@@ -233,16 +232,8 @@ def least_effort_chain(
     if np.isfinite(best[0]):  # the best feasible point (never worse than a feasible start)
         fz, z = best
     X = chain_states(z)
-    edges = [
-        (
-            X[k],
-            X[k + 1],
-            h[k],
-            p0 + (p1 - p0) * times[k] / total,
-            p0 + (p1 - p0) * times[k + 1] / total,
-        )
-        for k in range(K + 1)
-    ]
+    ph = p0 + (p1 - p0) * times / total  # swing fraction at the knots
+    edges = [(X[k], X[k + 1], h[k], ph[k], ph[k + 1]) for k in range(K + 1)]
     dense = {k: v[0] for k, v in cons.dense_margins(biped, edges, limits, n=200).items()}
     worst = min(dense.values())
     if worst < -tol:
