@@ -6,7 +6,8 @@ states, with and without subdivision, and every certified edge's swing ankle abo
 on a dense grid of the biped's own kinematics.  Contact: the compiled closed-form stance
 wrench against Pinocchio's (RNEA and centre of mass, through Biped) at 1e-12 on
 several robots, against statics (at rest the CoP is under the centre of mass), and the
-check's violation against the planner's batched one (generated kernels).
+check's violation and the planner's compiled scoring against the planner's batched evaluation
+(generated kernels).
 """
 
 from __future__ import annotations
@@ -273,38 +274,52 @@ def test_bad_settings_are_rejected_naming_the_field(kw, field):
         EdgeCheck(BIPED, 30.0, 0.7, 0.01)
 
 
-def test_planner_start_screen_is_the_ground_reaction_at_the_start(graph):
-    """The planner's τ = 0 screen (one wrench map for all candidates) equals the violation of
-    the single-state ground reaction at the cubic's start; after a forward push most
-    candidates already fail there, and the screened decision equals the unscreened one."""
+@pytest.mark.parametrize("mode", ["L", "R"])
+def test_planner_scoring_equals_the_batched_reference(graph, mode):
+    """The planner's compiled scoring (:meth:`EdgeCheck.score`: the 1 kHz path's inverse
+    dynamics per sample, a candidate dropped at its first violating sample, the start first)
+    against the batched numpy evaluation (generated kernels): the same contact verdict for
+    every candidate, the same ∫uᵀu (1e-12) where valid; where the start already violates,
+    the reported violation is the single-state ground reaction's (Pinocchio) at τ = 0."""
     planner = MeasuredStatePlanner(graph, BIPED)
     o, p = planner.options, BIPED.params
     sub = graph.subgraphs["slow"]
-    a = int(np.flatnonzero(graph.names == "slow.a")[0])
-    x = graph.states[a].copy()
-    x[5] += 0.6  # torso rate after a forward push
-    cand = planner.candidates(sub, "L")
-    nodes = np.repeat(cand, len(o.h_grid))
-    hs = np.tile(np.asarray(o.h_grid), cand.size)
-    v0 = planner.start_violation(x, "L", nodes, hs)
+    # effort only: no progress reward, no cost-to-go
+    zero = type(sub)(0.0, 1, "exact", sub.first_edge, np.zeros(graph.n_nodes))
+    start = int(np.flatnonzero((graph.motions == "slow") & (graph.modes == mode))[0])
+    cand = planner.candidates(sub, mode)
+    nodes = np.repeat(cand, len(o.h_grid_inside)).astype(np.int64)
+    hs = np.tile(np.asarray(o.h_grid_inside), cand.size)
     toe, heel = p.foot_toe - o.cop_margin, -p.foot_heel + o.cop_margin
-    for k in range(0, nodes.size, 7):
-        A = _coeffs(x, graph.states[nodes[k]], hs[k])
-        gr = BIPED.ground_reaction(x[:5], x[5:], 2.0 * A[2], "L")
-        fx, n = gr.force
-        ma = -gr.cop * n  # moment about the ankle's ground point: CoP = -m_a / N
-        ref = max(
-            o.normal_min - n,
-            abs(fx) - o.mu * n,
-            -(toe * n + ma) / (toe - heel),
-            (ma + heel * n) / (toe - heel),
-            0.0,
-        ) / (BIPED.total_mass * p.gravity)
-        assert v0[k] == pytest.approx(ref, rel=1e-9, abs=1e-12)
-    assert (v0 > 0).mean() > 0.5
-    J, viol = planner.evaluate(x, "L", sub, nodes, hs)
-    assert np.all(viol >= v0 - 1e-9)  # the full samples include the start
-    plan = planner.decide(x, "L", sub)
-    ok = np.flatnonzero(viol == 0.0)
-    assert plan.valid == ok.size
-    assert plan.feasible and plan.cost == pytest.approx(float(J[ok].min()), rel=1e-12)
+    weight = BIPED.total_mass * p.gravity
+    n_valid = n_start = 0
+    for dv in (-0.6, -0.3, 0.0, 0.3, 0.6):  # torso rate after a push [rad/s]
+        x = graph.states[start].copy()
+        x[5] += dv
+        J_ref, v_ref = planner.evaluate(x, mode, zero, nodes, hs)
+        effort, viol = np.empty(nodes.size), np.empty(nodes.size)
+        planner.check.score(x, graph.states.copy(), nodes, hs, mode, effort, viol)
+        np.testing.assert_array_equal(viol > 0.0, v_ref > 0.0)
+        ok = v_ref == 0.0
+        np.testing.assert_allclose(effort[ok], J_ref[ok], rtol=1e-12)
+        assert np.all(np.isinf(effort[~ok])) and np.all(viol[~ok] <= v_ref[~ok] * (1 + 1e-9))
+        n_valid += int(ok.sum())
+        for k in np.flatnonzero(~ok)[::5]:
+            A = _coeffs(x, graph.states[nodes[k]], hs[k])
+            gr = BIPED.ground_reaction(x[:5], x[5:], 2.0 * A[2], mode)
+            fx, n = gr.force
+            ma = -gr.cop * n  # moment about the ankle's ground point: CoP = -m_a / N
+            v0 = max(
+                o.normal_min - n,
+                abs(fx) - o.mu * n,
+                -(toe * n + ma) / (toe - heel),
+                (ma + heel * n) / (toe - heel),
+            )
+            if v0 > 1e-9 * weight:  # failed at the start: the score stopped there
+                n_start += 1
+                assert viol[k] == pytest.approx(v0 / weight, rel=1e-9)
+        plan = planner.decide(x, mode, sub, inside=True)
+        _, v_sub = planner.evaluate(x, mode, sub, nodes, hs)
+        assert plan.valid == int(np.count_nonzero(v_sub == 0.0))
+    assert 0.02 * 5 * nodes.size < n_valid < 0.9 * 5 * nodes.size
+    assert n_start >= 20

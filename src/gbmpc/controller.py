@@ -125,12 +125,14 @@ from typing import NamedTuple
 
 import numpy as np
 
+from gbmpc.constraints import DEFAULT_LIMITS
 from gbmpc.graph import Graph
 from gbmpc.model import Biped, check_mode, check_vector
 from gbmpc.policy import EdgePolicy, TablePolicy
 from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
 from gbmpc.realtime.cubic import CubicFitter, tracking_error
 from gbmpc.realtime.dynamics import StanceDynamics
+from gbmpc.realtime.landing import LandingPreload
 from gbmpc.realtime.lift import SwingLift
 from gbmpc.replan import MeasuredStatePlanner, PlannerOptions
 
@@ -384,6 +386,7 @@ class GraphController:
         lift_clearance: float = 0.02,
         lift_time: float = 0.25,
         lift_omega: float = 20.0,
+        landing_window: float = 0.002,
         policy: EdgePolicy | None = None,
         schedule=(),
         x0=None,
@@ -459,6 +462,18 @@ class GraphController:
         on = law == "mpc" and self.lift_clearance > 0.0 and self.lift_time > 0.0
         self._lift = SwingLift(biped, self.lift_clearance, self.lift_omega) if on else None
         self._t_touch = -math.inf  # the last touchdown (the lift's window)
+        self.landing_window = _positive(landing_window, "landing_window", allow_zero=True)
+        on = law == "mpc" and self.landing_window > 0.0
+        self._landing = (
+            LandingPreload(
+                biped, StanceDynamics(biped), self._cqp, self.landing_window,
+                DEFAULT_LIMITS.torque_limit[2],
+            )
+            if on
+            else None
+        )  # fmt: skip
+        # the swing ankle of each mode: the other mode's stance ankle
+        self._swing_ankle = {"L": self._dyn.ankle_index("R"), "R": self._dyn.ankle_index("L")}
         self._planner = MeasuredStatePlanner(graph, biped, planner) if law == "mpc" else None
         if self._planner is not None:  # the one-cubic check of re-anchors and edge starts
             self._check = self._planner.check  # the planner's limits; calls never interleave
@@ -629,6 +644,7 @@ class GraphController:
             "reanchors": self._reanchors,
             "reanchor_skips": self._reanchor_skips,
             "reanchors_kept": self._reanchors_kept,
+            "landing_torques": 0 if self._landing is None else self._landing.count,
             "reset": None if self._reset_result is None else self._reset_result.distance,
         }
 
@@ -721,6 +737,8 @@ class GraphController:
         self._reanchors = 0
         self._reanchor_skips = 0
         self._reanchors_kept = 0
+        if self._landing is not None:
+            self._landing.count = 0
         self._t0 = t0
         self._t_last = math.nan
         self._t_replan = t0  # the first edge is checked at its start; in-edge re-plans later
@@ -1054,6 +1072,9 @@ class GraphController:
                     seg = self._segs[-1]  # starts now: v* = C0
                     self._vpin[:] = seg.Cp[0]
                     u = self._input_pin(seg.mode, x)
+            land = self._landing
+            if land is not None and land.imminent(self._dyn.swing_height, self._dyn.swing_rate):
+                u[self._swing_ankle[seg.mode]] = land.torque(seg.mode, x, u)
             return u
         self._x[:] = x  # law pd
         v = self._v

@@ -22,15 +22,18 @@ cubic is
   ground, and touches it at the end only for a pre-impact target).
 
 The integral uses ``nodes`` Gauss–Legendre points (4 by default: a ranking, not the graph's
-8-node cost), batched with the generated kernels.  Candidates are first screened at τ = 0,
-where all share the measured (q, q̇) and the stance wrench is affine in the cubic's initial
-acceleration: one inverse dynamics and one wrench map (Pinocchio) give every candidate's start
-violation, and only those that pass are sampled in full (after a push ~98 % fail at the start;
-a decision then costs ~0.3 ms instead of ~1.2 ms).  The cheapest valid candidate is certified
-by the one-cubic certificate of :class:`gbmpc.realtime.edge_check.EdgeCheck`, the rest in one
-batch.  A 1-D refinement of ``h`` (golden section on
-the best target) follows the grid.  The result names the best candidate and whether one was
-valid at all.
+8-node cost).  All candidates are scored in one compiled call
+(:meth:`gbmpc.realtime.edge_check.EdgeCheck.score`: per sample the 1 kHz path's inverse
+dynamics and its wrench), the start sampled first and a candidate dropped at its first
+violating sample (after a push most fail at τ = 0); :meth:`MeasuredStatePlanner.evaluate` is
+the same cost and violation batched in numpy with the generated kernels, the reference a test
+holds the scoring to.  Measured on pushed MuJoCo runs (146 decisions of up to 441 candidates):
+~1.3 ms median per decision with the numpy evaluation after a τ = 0 screen, see the README for
+the compiled one.  Mode invariance is certified cheapest candidate first, one cubic at a time,
+by the compiled certificate of :class:`~gbmpc.realtime.edge_check.EdgeCheck` (the batched
+certificate's verdicts, held equal by a test), until one passes.  A 1-D refinement of ``h``
+(on the best target) may follow the grid.  The result names the best candidate and whether
+one was valid at all.
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ from gbmpc.graph import Graph, Subgraph
 from gbmpc.model import Biped
 from gbmpc.realtime.dynamics import StanceDynamics
 from gbmpc.realtime.edge_check import EdgeCheck
-from gbmpc.transition import hermite_coefficients_unchecked, mode_invariance_ok_unchecked
+from gbmpc.transition import hermite_coefficients_unchecked
 
 __all__ = ["PlannerOptions", "Plan", "MeasuredStatePlanner"]
 
@@ -176,9 +179,10 @@ class MeasuredStatePlanner:
         pl = biped.ankle_positions(graph.states[:, :5])  # (left, right), each (n_nodes, 2)
         self._ankle_x = (pl[0][:, 0].copy(), pl[1][:, 0].copy())
         self._pre = graph.kinds == "pre_impact"
-        # the start sample of every candidate from one wrench map (see decide), and the
-        # one-cubic check under these options (the cheapest candidate's certificate here; the
-        # controller's check of re-anchors and edge starts)
+        self._X1 = np.ascontiguousarray(graph.states, dtype=float).copy()  # the kernel's copy
+        self._grids: dict = {}  # (subgraph, mode, inside) -> candidate nodes, times, buffers
+        # the one-cubic check under these options: the candidates' scoring and certificate
+        # here, the controller's check of re-anchors and edge starts
         self._dyn = StanceDynamics(biped)
         #: :class:`EdgeCheck` with these options' contact limits and samples
         self.check = EdgeCheck(
@@ -197,8 +201,10 @@ class MeasuredStatePlanner:
     def evaluate(self, x, mode: str, sub: Subgraph, nodes, h) -> tuple[np.ndarray, np.ndarray]:
         """Cost J (k,) and contact violation (k,) of the cubics from ``x`` to ``nodes`` in ``h``.
 
-        ``x`` (10,) float, ``nodes`` (k,) graph nodes and ``h`` (k,) > 0 are not validated (the
-        controller's run-time call).
+        ``x`` (10,) float, ``nodes`` (k,) graph nodes and ``h`` (k,) > 0 are not validated.
+        Batched numpy with the generated kernels: the reference of :meth:`decide`'s compiled
+        scoring (:meth:`EdgeCheck.score`), which a test holds to it; every candidate is
+        sampled in full (J finite also where contact-invalid).
 
         The violation is the largest excess over the samples of ``N_min − N``,
         ``|F_x| − μ N`` and the CoP rows (moments over the admissible foot length) [N],
@@ -229,26 +235,6 @@ class MeasuredStatePlanner:
         J = effort - sub.gamma * progress + sub.cost_to_go[nodes]
         return J, violation
 
-    def start_violation(self, x, mode: str, nodes, h) -> np.ndarray:
-        """Contact violation (k,) of the cubics from ``x`` to ``nodes`` in ``h`` at τ = 0 only.
-
-        At τ = 0 every candidate has the measured (q, q̇) and only its acceleration
-        ``v(0) = 2 a₂`` differs; the wrench is affine in it (:meth:`StanceDynamics.wrench_map`),
-        so one inverse dynamics and one wrench map give all k.  Same definition as
-        :meth:`evaluate`'s (whose samples include τ = 0), from Pinocchio instead of the
-        generated kernels (equal to rounding).
-        """
-        dyn = self._dyn
-        q, qd = x[:5], x[5:]
-        dyn.inverse_dynamics(mode, q, qd, self._zero, wrench=True)
-        fx0, fn0, ma0 = dyn.fx, dyn.fn, dyn.ma
-        G = dyn.wrench_map(mode)
-        x1 = self.graph.states[nodes]
-        hh = np.asarray(h, dtype=float)[:, None]
-        v0 = 2.0 * (3.0 * (x1[:, :5] - q) - hh * (2.0 * qd + x1[:, 5:])) / hh**2
-        W = v0 @ G.T  # (k, 3): the change of (F_x, N, m_a) from v = 0
-        return self._violation(W[:, 0] + fx0, W[:, 1] + fn0, W[:, 2] + ma0)
-
     def _violation(self, fx, fn, ma) -> np.ndarray:
         """Contact violation over the weight of stance wrenches (F_x, N, m_a), arrays [N, N m]:
         the largest of the limit rows of :meth:`EdgeCheck.excess` (the one definition), 0
@@ -256,63 +242,44 @@ class MeasuredStatePlanner:
         rows = self.check.excess(fx, fn, ma)
         return np.maximum.reduce([*rows, np.zeros_like(fn)]) / self.check.weight
 
-    def invariant(self, x, mode: str, nodes, h) -> np.ndarray:
-        """Certified mode invariance (k,) bool of the cubics from ``x`` to ``nodes`` in ``h``.
+    def _score(self, x, mode, sub, nodes, h, effort, viol) -> np.ndarray:
+        """J (k,) of the cubics from ``x`` to ``nodes`` in ``h`` (inf where contact-invalid),
+        their violations into ``viol`` (:meth:`EdgeCheck.score`, one compiled call)."""
+        self.check.score(x, self._X1, nodes, h, mode, effort, viol)
+        side = 0 if mode == "L" else 1  # the stance ankle's horizontal position, now and at j
+        x_now = self.biped.ankle_positions(x[:5])[side][0]
+        return effort - sub.gamma * (x_now - self._ankle_x[side][nodes]) + sub.cost_to_go[nodes]
 
-        Inputs as in :meth:`evaluate` (not validated).
-        """
-        g = self.graph
-        nodes = np.asarray(nodes, dtype=int)
-        h = np.asarray(h, dtype=float)
-        x0 = np.broadcast_to(x, (nodes.size, 10))
-        pre = self._pre[nodes]
-        return mode_invariance_ok_unchecked(
-            self.biped, x0, g.states[nodes], h, mode, pre, samples=8
-        )
+    def _best(self, x, mode, nodes, h, J, viol) -> int:
+        """The cheapest contact-valid, mode-invariant candidate; -1 if there is none.
 
-    def _best(self, x, mode, nodes, h, J, viol) -> tuple[int, bool]:
-        """The cheapest contact-valid, mode-invariant candidate; (-1, False) if there is none.
-
-        No fallback to a least-violating candidate: re-timing to a plan that is not predicted
-        feasible made late pushes worse than keeping the current plan under the contact QP
-        (measured: slow gait, −5 N·s at 90 % of a step falls with the fallback, survives
-        without it).
+        Certified cheapest first, one cubic at a time (the compiled certificate, the batched
+        one's verdicts), until one passes.  No fallback to a least-violating candidate:
+        re-timing to a plan that is not predicted feasible made late pushes worse than keeping
+        the current plan under the contact QP (measured: slow gait, −5 N·s at 90 % of a step
+        falls with the fallback, survives without it).
         """
         valid = np.flatnonzero(viol == 0.0)
         order = valid[np.argsort(J[valid], kind="stable")]
-        if order.size == 0:
-            return -1, False
-        # certify the cheapest alone (it usually passes: the one-cubic certificate, same
-        # verdicts), then all the others in one batch (the batched certificate's cost is nearly
-        # independent of the batch size at these sizes)
-        i = int(order[0])
-        A = hermite_coefficients_unchecked(
-            x[None], self.graph.states[nodes[i : i + 1]], h[i : i + 1]
-        )
-        if self.check.invariant(A[0], float(h[i]), mode, bool(self._pre[nodes[i]])):
-            return i, True
-        idx = order[1:]
-        if idx.size:
-            inv = self.invariant(x, mode, nodes[idx], h[idx])
-            if np.any(inv):
-                return int(idx[np.argmax(inv)]), True
-        return -1, False
+        X1 = self._X1
+        for i in order:
+            i = int(i)
+            A = hermite_coefficients_unchecked(x[None], X1[nodes[i] : nodes[i] + 1], h[i : i + 1])
+            if self.check.invariant(A[0], float(h[i]), mode, bool(self._pre[nodes[i]])):
+                return i
+        return -1
 
-    def _screened(self, x, mode, sub, nodes, h) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`evaluate` on the candidates that pass the start sample, J = inf elsewhere.
-
-        After a push nearly every candidate fails already at τ = 0 (measured on pushed runs:
-        ~98 %); those keep their start violation (> 0: invalid all the same) and are not
-        sampled further.  Candidates within ``1e-9`` of the limit at the start are evaluated in
-        full, so the rounding difference of the two evaluations decides nothing.
-        """
-        v0 = self.start_violation(x, mode, nodes, h)
-        keep = np.flatnonzero(v0 <= 1e-9)
-        J = np.full(nodes.size, np.inf)
-        viol = v0
-        if keep.size:
-            J[keep], viol[keep] = self.evaluate(x, mode, sub, nodes[keep], h[keep])
-        return J, viol
+    def _grid(self, sub, mode: str, inside: bool):
+        """Candidate nodes (int64), times and score buffers of one (subgraph, mode, grid)."""
+        key = (sub, mode, inside)
+        got = self._grids.get(key)
+        if got is None:
+            cand = self.candidates(sub, mode)
+            grid = self._h_inside if inside else self._h
+            nodes = np.repeat(cand, grid.size).astype(np.int64)
+            got = (nodes, np.tile(grid, cand.size), np.empty(nodes.size), np.empty(nodes.size))
+            self._grids[key] = got
+        return got
 
     def decide(self, x, mode: str, sub: Subgraph, inside: bool = False) -> Plan:
         """The best (target, arrival time) from the measured ``x`` (10,) in ``mode``.
@@ -321,29 +288,27 @@ class MeasuredStatePlanner:
         re-plan inside an edge (arrival times ``h_grid_inside``, else ``h_grid``).
         """
         self.calls += 1
-        cand = self.candidates(sub, mode)
-        if cand.size == 0:
+        nodes, h, effort, viol = self._grid(sub, mode, inside)
+        if nodes.size == 0:
             return Plan(-1, math.nan, math.inf, 0, 0, math.inf)
-        grid = self._h_inside if inside else self._h
-        nodes = np.repeat(cand, grid.size)
-        h = np.tile(grid, cand.size)
-        J, viol = self._screened(x, mode, sub, nodes, h)
-        i, valid = self._best(x, mode, nodes, h, J, viol)
+        J = self._score(x, mode, sub, nodes, h, effort, viol)
+        i = self._best(x, mode, nodes, h, J, viol)
         nvalid = int(np.count_nonzero(viol == 0.0))
         if i < 0:
             return Plan(-1, math.nan, math.inf, nvalid, int(nodes.size), math.inf)
         best_node, best_h, best_J = int(nodes[i]), float(h[i]), float(J[i])
-        if valid and self.options.refine:
+        if self.options.refine:
             best_h, best_J = self._refine(x, mode, sub, best_node, best_h, best_J)
-        return Plan(best_node, best_h, best_J, nvalid, int(nodes.size), float(viol[i]))
+        return Plan(best_node, best_h, best_J, nvalid, int(nodes.size), 0.0)
 
     def _refine(self, x, mode, sub, node, h0, J0):
         lo, hi = h0 / 1.3, min(h0 * 1.3, 3.0)
         hs = np.linspace(lo, hi, 9)
-        nodes = np.full(hs.size, node)
-        J, viol = self._screened(x, mode, sub, nodes, hs)
+        nodes = np.full(hs.size, node, dtype=np.int64)
+        effort, viol = np.empty(hs.size), np.empty(hs.size)
+        J = self._score(x, mode, sub, nodes, hs, effort, viol)
         viol = np.where(J < J0, viol, np.inf)
-        i, valid = self._best(x, mode, nodes, hs, J, viol)
-        if valid:
+        i = self._best(x, mode, nodes, hs, J, viol)
+        if i >= 0:
             return float(hs[i]), float(J[i])
         return h0, J0

@@ -523,6 +523,38 @@ class Biped:
             H=H,
         )
 
+    def floating_data(self) -> pin.Data:
+        """A fresh Pinocchio workspace of the floating model (for :meth:`post_impact_velocity`)."""
+        return self._float.create_data()
+
+    def post_impact_velocity(self, q, qd_minus, kind: str, data: pin.Data | None = None):
+        """``q̇⁺`` (5,) of :meth:`impact` alone, for float (5,) arrays, not validated.
+
+        The same impulse dynamics (Pinocchio's ``impulseDynamics`` on the floating model) with
+        one joint-Jacobian pass for both ankles, none of the other results: for callers that
+        checked their inputs (the controller's landing torque, ~tens of µs).  ``data``: the
+        caller's own workspace (:meth:`floating_data`), else the biped's.
+        """
+        fm = self._float
+        data = fm.data if data is None else data
+        old, new = IMPACTS[kind]
+        qe = fm.T @ np.concatenate([q, [0.0, 0.0]])
+        pin.computeJointJacobians(fm.model, data, qe)
+        E = {}
+        for side in (_STANCE[old], _STANCE[new]):
+            j, M = fm.frames[f"ankle_{side}"]
+            J6 = pin.getJointJacobian(fm.model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            r = data.oMi[j].rotation @ M.translation  # joint origin -> ankle, world axes
+            # the point's rows x, y of v_o + ω × r, written out (np.cross costs ~30 µs here)
+            Jxy = np.vstack(
+                [J6[0] + J6[4] * r[2] - J6[5] * r[1], J6[1] + J6[5] * r[0] - J6[3] * r[2]]
+            )
+            E[side] = Jxy @ fm.T
+        qe_minus = np.concatenate([qd_minus, -E[_STANCE[old]][:, :5] @ qd_minus])
+        E_pin = E[_STANCE[new]] @ fm.Tinv
+        v_after = pin.impulseDynamics(fm.model, data, qe, fm.T @ qe_minus, E_pin, 0.0, 0.0)
+        return (fm.Tinv @ v_after)[:5]
+
     def _impact_map(self, q, kind) -> np.ndarray:
         """H (5, 5) from the KKT system of the impact, in closed linear form."""
         old, new = IMPACTS[kind]

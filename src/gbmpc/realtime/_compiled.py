@@ -12,6 +12,10 @@ checks below in one call, :func:`wrench` the stance wrench of one state:
   ``d = −m_a / N`` forward of the ankle).  Conventions of :mod:`gbmpc.model.kinematics`.  A
   test holds ``(F_x, N, m_a)`` to :class:`~gbmpc.realtime.dynamics.StanceDynamics`
   (Pinocchio's RNEA and centre of mass) at 1e-12.
+* :func:`score` — the measured-state planner's candidates in one call: per cubic the effort
+  ``∫ uᵀu`` by Gauss–Legendre and the same contact rows, each sample by the 1 kHz path's
+  inverse dynamics (:func:`gbmpc.realtime._stance.stance_input`), a candidate ending at its
+  first violating sample;
 * :func:`invariant` — the mode-invariance certificate of
   :func:`gbmpc.transition.mode_invariance_ok_unchecked`, transcribed operation by operation
   from the pure-Python version this module replaced (endpoints, witness samples, curvature
@@ -28,6 +32,7 @@ import math
 from numba import njit
 
 from gbmpc.model.kernels import PARAM_NAMES
+from gbmpc.realtime._stance import stance_input
 
 __all__ = [
     "PARAMS",
@@ -35,6 +40,7 @@ __all__ = [
     "fit_valid",
     "invariant",
     "scratch_size",
+    "score",
     "stack_rows",
     "tracking_error",
     "valid",
@@ -372,6 +378,62 @@ def fit_valid(p, x0, x1, h, K, stance_left, pre, c, tol, scr, stack):
         K[4, j] = 2.0 * a2
         K[5, j] = 6.0 * a3
     return valid(p, K[:4], h, stance_left, pre, c, tol, scr, stack)
+
+
+@njit(cache=False, nogil=True)
+def score(p, x, X1, nodes, h, stance_left, c, wq, order, P, T, ankle, eye, effort, viol, scr):
+    """Effort and contact violation of the cubics from ``x`` to the states ``X1[nodes]`` in ``h``.
+
+    For each candidate k the cubic Hermite spline (eq. 10, the basis of
+    :func:`gbmpc.transition.hermite_coefficients`) from ``x`` (10,) to ``X1[nodes[k]]`` in
+    ``h[k]`` s is sampled at ``τ = c h`` in the sequence ``order`` (the start first: after a
+    push most candidates fail there), each sample by one inverse dynamics with its wrench
+    (:func:`gbmpc.realtime._stance.stance_input`, the 1 kHz path's).  A sample outside a limit
+    row of :meth:`EdgeCheck.excess` ends the candidate: ``viol[k]`` = that excess over the
+    weight (> 0), ``effort[k]`` = inf.  Otherwise ``viol[k]`` = 0 and ``effort[k]`` =
+    ``h/2 Σᵢ wq[i] |u(cᵢ h)|²`` [N² m² s] (``wq`` the Gauss–Legendre weights on [−1, 1], 0 at
+    the ends).  ``P``, ``T``, ``ankle`` the mode's maps (:class:`StanceDynamics`), ``eye``
+    the (5, 5) identity, ``scr`` the scratch buffer (:func:`scratch_size`).
+    """
+    nmin, mu, toe, heel, weight = p[_NMIN], p[_MU], p[_TOE], p[_HEEL], p[_WEIGHT]
+    ah = p[_AH]
+    lf = toe - heel
+    xs, vin, u, w, qp = scr[0:10], scr[10:15], scr[15:21], scr[21:24], scr[24:29]
+    a2, a3 = scr[29:34], scr[34:39]
+    for k in range(nodes.shape[0]):
+        j = nodes[k]
+        hk = h[k]
+        for i in range(5):
+            dq = X1[j, i] - x[i]
+            a2[i] = (3.0 * dq - hk * (2.0 * x[5 + i] + X1[j, 5 + i])) / hk**2
+            a3[i] = (-2.0 * dq + hk * (x[5 + i] + X1[j, 5 + i])) / hk**3
+        worst = 0.0
+        acc = 0.0
+        for s in range(order.shape[0]):
+            m = order[s]
+            t = c[m] * hk
+            for i in range(5):
+                xs[i] = x[i] + t * (x[5 + i] + t * (a2[i] + t * a3[i]))
+                xs[5 + i] = x[5 + i] + t * (2.0 * a2[i] + 3.0 * t * a3[i])
+                vin[i] = 2.0 * a2[i] + 6.0 * t * a3[i]
+            fx, fn, ma, _, _ = stance_input(p, xs, vin, eye, P, T, ankle, ah, stance_left, u, w, qp)
+            e = max(
+                max(nmin - fn, abs(fx) - mu * fn),
+                max(-(toe * fn + ma) / lf, (ma + heel * fn) / lf),
+            )
+            if e > 0.0:
+                worst = e
+                break
+            uu = 0.0
+            for i in range(6):
+                uu += u[i] * u[i]
+            acc += wq[m] * uu
+        if worst > 0.0:
+            viol[k] = worst / weight
+            effort[k] = math.inf
+        else:
+            viol[k] = 0.0
+            effort[k] = 0.5 * hk * acc
 
 
 @njit(cache=False, nogil=True)

@@ -1,7 +1,8 @@
 """Compiled (numba) stance inverse dynamics of the 1 kHz path, :class:`StanceDynamics`.
 
 :func:`stance_input` is eq. (5) and the stance wrench of one state in one call: the input
-``u = B_I⁻¹ (M_I(q) v + h_I(q, q̇))`` (6,) and ``(F_x, N, m_a)``.  It is a scalar Newton–Euler
+``u = B_I⁻¹ (M_I(q) v + h_I(q, q̇))`` (6,) and ``(F_x, N, m_a)``, and (a few flops more) the
+swing ankle's height over the stance ankle and its rate.  It is a scalar Newton–Euler
 pass over the five links with the stance ankle a fixed pivot, in the paper's coordinates
 (conventions of :mod:`gbmpc.model.kinematics` and ``tools/generate_kernels.py``):
 
@@ -66,7 +67,9 @@ def stance_input(p, x, vin, V, P, T, ankle, ah, stance_left, u, w, qp):
     Returns
     -------
     tuple of float
-        ``(F_x, N, m_a)``.
+        ``(F_x, N, m_a, y, ẏ)``: the wrench and the swing ankle's height over the stance
+        ankle [m] and its rate [m/s] (``y = l_t (cos a1 − cos a3) + l_s (cos a2 − cos a4)``,
+        0 at a touchdown on level ground; the state's, whatever the acceleration).
     """
     mb, mt, ms = p[0], p[1], p[2]
     lb, lt, ls = p[3], p[4], p[5]
@@ -148,4 +151,6 @@ def stance_input(p, x, vin, V, P, T, ankle, ah, stance_left, u, w, qp):
     w[0] = fx
     w[1] = fn
     w[2] = ma
-    return fx, fn, ma
+    y = lt * (c1 - c3) + ls * (c2 - c4)
+    yd = -lt * s1 * d1 - ls * s2 * d2 + lt * s3 * d3 + ls * s4 * d4
+    return fx, fn, ma, y, yd

@@ -11,7 +11,9 @@ acceleration ``v`` (5,) at the measured ``(q, q̇)``:
   pressure ``d = −m_a / N`` forward of the ankle.
 
 All three come from one compiled Newton–Euler pass (:func:`gbmpc.realtime._stance.stance_input`,
-~1 µs; a test holds it to Pinocchio's RNEA and centre of mass at 1e-12).  All three are affine
+~1 µs; a test holds it to Pinocchio's RNEA and centre of mass at 1e-12), with the swing
+ankle's height over the stance ankle and its rate (:attr:`StanceDynamics.swing_height`,
+:attr:`StanceDynamics.swing_rate`: the landing torque's touchdown prediction).  All three are affine
 in ``v``: ``u(v + δ) = u(v) + P_id M_pin T δ`` and ``a_com(v + δ) = a_com(v) + J_com T δ``;
 :meth:`StanceDynamics.wrench_map` returns the rows ``(F_x, N, m_a)`` of that map from
 Pinocchio's CRBA and centre-of-mass Jacobian (used by the contact QP, on the ticks where a
@@ -89,6 +91,9 @@ class StanceDynamics:
         self.wrench = np.zeros(3)
         #: the same three as Python floats (the per-tick contact test reads these)
         self.fx = self.fn = self.ma = 0.0
+        #: the swing ankle's height over the stance ankle [m] and its rate [m/s] at the state
+        #: of the last inverse dynamics (0 at a touchdown on level ground)
+        self.swing_height = self.swing_rate = 0.0
         self._G = np.zeros((3, 5))
         self._MT = np.zeros((5, 5))
         self._M = np.zeros((5, 5))
@@ -123,7 +128,7 @@ class StanceDynamics:
         return self._solve(md, self._x, self.v_pin, md.Tinv)
 
     def _solve(self, md: _Mode, x: np.ndarray, v: np.ndarray, V: np.ndarray) -> np.ndarray:
-        self.fx, self.fn, self.ma = stance_input(
+        self.fx, self.fn, self.ma, self.swing_height, self.swing_rate = stance_input(
             self._p, x, v, V, md.P, md.T, md.ankle, self.ankle_height, md.left, self.u,
             self.wrench, self._qp,
         )  # fmt: skip
@@ -166,6 +171,20 @@ class StanceDynamics:
         np.dot(md.P_id, self._tau, out=self._du)
         self.u += self._du
         return self.u
+
+    def input_map(self, mode: str, out: np.ndarray) -> np.ndarray:
+        """``D = P M T`` (6, 5) into ``out``: ``u(v + δ) = u(v) + D δ`` (see :meth:`shift`).
+
+        Needs the :meth:`wrench_map` of the same configuration (its ``M T``).
+        """
+        return np.dot(self._m[mode].P_id, self._MT, out=out)
+
+    def kernel_maps(self, mode: str) -> tuple[np.ndarray, np.ndarray, int]:
+        """``(P, T, ankle)`` of ``mode`` for the compiled kernels: ``u = P Q`` (6, 5) for the
+        generalised force Q of the paper's q, Pinocchio's coordinates ``T`` (5, 5) and the
+        stance-ankle index in u (copies: the caller's own C-contiguous arrays)."""
+        md = self._m[mode]
+        return md.P.copy(), md.T.copy(), md.ankle
 
     def ankle_index(self, mode: str) -> int:
         """Index of the stance-ankle torque of ``mode`` in u."""

@@ -107,7 +107,7 @@ class EdgeCheck:
         #: the robot's weight [N], the scale of a contact violation
         self.weight = dynamics.mass * dynamics.gravity
         # sample times as fractions of h: both ends and the Gauss-Legendre nodes (the planner's)
-        xi, _ = np.polynomial.legendre.leggauss(nodes)
+        xi, wq = np.polynomial.legendre.leggauss(nodes)
         c = 0.5 * (np.concatenate([[-1.0], xi, [1.0]]) + 1.0)
         self._c = np.ascontiguousarray(c)
         lt, ls = p.l_thigh, p.l_shank
@@ -134,6 +134,13 @@ class EdgeCheck:
             dtype=float,
         )
         self._scr = np.zeros(_compiled.scratch_size(samples))
+        # the planner's scoring (:meth:`score`): Gauss-Legendre weights (0 at both ends), the
+        # sample sequence (start, end, then the nodes) and each mode's inverse-dynamics maps
+        self._wq = np.ascontiguousarray(np.concatenate([[0.0], wq, [0.0]]))
+        n = c.size
+        self._order = np.array([0, n - 1, *range(1, n - 1)], dtype=np.int64)
+        self._maps = {md: dynamics.kernel_maps(md) for md in ("L", "R")}
+        self._eye = np.eye(5)
         self._x0 = np.zeros(10)  # contiguous copy of a measured start state (one signature)
         self._stack = np.zeros((_compiled.stack_rows(samples, max_depth), 7))
         # compile the kernels now (once per process), never inside the control loop
@@ -143,6 +150,9 @@ class EdgeCheck:
         self.invariant(A0, 0.3, "L", False)
         self.valid(A0, 0.3, "L", False, 0.0)
         self.fit_valid(self._x0, self._x0, 0.3, np.zeros((6, 5)), True, False, 0.0)
+        one = np.zeros(1)
+        self.score(self._x0, np.zeros((1, 10)), np.zeros(1, dtype=np.int64), one + 0.3, "L",
+                   one.copy(), one.copy())  # fmt: skip
 
     # ------------------------------------------------------------------ contact
     def contact_violation(self, A: np.ndarray, h: float, mode: str, stop: float = math.inf):
@@ -183,6 +193,32 @@ class EdgeCheck:
         return _compiled.fit_valid(
             self._p, self._x0, x1, h, out, stance_left, pre_impact_end, self._c, tol, self._scr,
             self._stack,
+        )  # fmt: skip
+
+    def score(
+        self,
+        x: np.ndarray,
+        X1: np.ndarray,
+        nodes: np.ndarray,
+        h: np.ndarray,
+        mode: str,
+        effort: np.ndarray,
+        violation: np.ndarray,
+    ) -> None:
+        """Effort and contact violation of many cubics from ``x``, in one compiled call.
+
+        The cubic from ``x`` (10,) to ``X1[nodes[k]]`` in ``h[k]`` s, for k < ``nodes.size``,
+        at this check's samples: ``violation[k]`` = 0 and ``effort[k]`` = ``∫ uᵀu dt`` by
+        Gauss–Legendre [N² m² s] when every sample is inside the limits, else ``violation[k]``
+        > 0 (the excess over the weight at the first violating sample; the start is sampled
+        first, then the end) and ``effort[k]`` = inf.  The 1 kHz path's inverse dynamics
+        (:class:`StanceDynamics`) at every sample.  Float C-contiguous ``x``, ``X1`` (m, 10)
+        and ``h`` (k,), int64 ``nodes`` (k,), outputs (k,) float; not validated.
+        """
+        P, T, ankle = self._maps[mode]
+        _compiled.score(
+            self._p, x, X1, nodes, h, mode == "L", self._c, self._wq, self._order, P, T, ankle,
+            self._eye, effort, violation, self._scr,
         )  # fmt: skip
 
     def excess(self, fx, fn, ma) -> tuple:

@@ -1,0 +1,157 @@
+"""The landing ankle's torque for the tick in which the swing foot touches down.
+
+A controller sampled at a fixed rate holds its input until the next tick (zero-order hold).
+A touchdown inside a tick therefore meets the input computed for the *old* stance: after
+the impact the new stance foot gets whatever torque the old swing ankle was commanded, and
+the hip and knee torques of the old stance's inverse dynamics, for the rest of the tick.
+Exact inverse dynamics commands 0 at the swing ankle (the model's feet are massless: that
+torque moves nothing before the touchdown), so for up to one tick the new stance foot is an
+unactuated pivot.  After a push that lands the foot late or fast, the friction ratio of that
+held input can leave the cone (measured on the project's simulator: fast gait, a 15 N s
+backward push at 90 % of a step, ``|F_x| / N`` = 0.874 at the touchdown with the swing-ankle
+torque 0, a fall; a constant +10 or +20 N m there instead: survived).
+
+:class:`LandingPreload` chooses that free torque.  When the swing ankle is predicted to reach
+the ground within ``window`` seconds (its height over the stance ankle ``y`` and rate ``ẏ``,
+which the tick's compiled inverse dynamics gives at no cost: ``y ≤ −ẏ · window``,
+descending), it predicts the post-impact state from the measured one
+(the rigid impact map of :meth:`gbmpc.model.Biped.impact`, as if the foot touched now) and,
+in the new stance, the wrench ``(F_x, N, m_a)`` of the held input as an affine function of
+the new stance-ankle torque τ: the held hip and knee torques fix four of the five inputs of
+the new mode, τ is the fifth, the forward dynamics ``δ = D⁻¹ (u − u₀)`` (``D`` the map from
+acceleration to the actuated inputs, ``u₀`` the inputs of zero acceleration) and the wrench
+map ``G`` of :class:`StanceDynamics` give ``w(τ) = w₀ + G δ(τ)``.  It returns the τ in
+``[−max_torque, max_torque]`` that maximises the smallest of the contact QP's five margins
+(:meth:`gbmpc.realtime.contact_qp.ContactQP.margins`: ``N − N_min``, ``μ N ∓ F_x`` and the
+two CoP rows, those over the admissible foot length so that all five are forces) — the
+centre of the admissible interval when there is one, the least violating torque when not.
+
+Before the touchdown the torque has no effect on the model (a massless foot); a plant with a
+real swing-foot actuator that holds the foot level (the MuJoCo plant's PD) overrides it.
+Nothing is validated per call (construction did); the impact map and the wrench map are
+Pinocchio's (~0.1 ms), only on the ticks inside the window (a few per step).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gbmpc.model import Biped
+from gbmpc.realtime.contact_qp import ContactQP
+from gbmpc.realtime.dynamics import StanceDynamics
+
+__all__ = ["LandingPreload"]
+
+_KIND = {"L": "LR", "R": "RL"}
+_OTHER = {"L": "R", "R": "L"}
+
+
+class LandingPreload:
+    """The swing-ankle torque that keeps the held input admissible after a touchdown.
+
+    Parameters
+    ----------
+    biped : Biped
+        The controller's model.
+    dynamics : StanceDynamics
+        The controller's inverse dynamics (its buffers are overwritten by :meth:`torque`).
+    qp : ContactQP
+        The controller's contact QP: its limits and margins are the admissible set.
+    window : float
+        Lead time [s] > 0: act when the swing ankle is predicted to touch down within it.
+    max_torque : float
+        Bound [N m] > 0 of the torque.
+    """
+
+    def __init__(
+        self,
+        biped: Biped,
+        dynamics: StanceDynamics,
+        qp: ContactQP,
+        window: float = 0.002,
+        max_torque: float = 200.0,
+    ) -> None:
+        if not isinstance(biped, Biped):
+            raise ValueError(f"biped must be a Biped, got {type(biped).__name__}")
+        if not isinstance(dynamics, StanceDynamics):
+            raise ValueError(f"dynamics must be a StanceDynamics, got {type(dynamics).__name__}")
+        if not isinstance(qp, ContactQP):
+            raise ValueError(f"qp must be a ContactQP, got {type(qp).__name__}")
+        for name, val in (("window", window), ("max_torque", max_torque)):
+            if isinstance(val, bool) or not isinstance(val, (int, float)):
+                raise ValueError(f"LandingPreload.{name} must be a number > 0, got {val!r}")
+            if not (math.isfinite(val) and val > 0.0):
+                raise ValueError(f"LandingPreload.{name} must be > 0, got {val!r}")
+        self.biped = biped
+        self.dyn = dynamics
+        self.qp = qp
+        self.window = float(window)
+        self.max_torque = float(max_torque)
+        p = biped.params
+        margin = qp.limits.cop_margin
+        lf = float(p.foot_toe + p.foot_heel) - 2.0 * margin  # the admissible foot length
+        self._scale = np.array([1.0, 1.0, 1.0, 1.0 / lf, 1.0 / lf])
+        # per new mode: the actuated entries of u and the new stance ankle's place among them
+        self._idx = {md: np.asarray(biped.input_indices(md), dtype=int) for md in ("L", "R")}
+        self._ankle_in = {
+            md: int(np.flatnonzero(self._idx[md] == dynamics.ankle_index(md))[0])
+            for md in ("L", "R")
+        }
+        self._zero = np.zeros(5)
+        self._D = np.zeros((6, 5))
+        self._data = biped.floating_data()  # this user's own Pinocchio workspace
+        #: ticks on which a torque was computed
+        self.count = 0
+
+    def imminent(self, height: float, rate: float) -> bool:
+        """Whether a swing ankle at ``height`` [m] over the stance ankle, moving at ``rate``
+        [m/s], is predicted to touch down within the window: ``rate < 0`` and
+        ``height ≤ −rate · window`` (both from the tick's inverse dynamics:
+        :attr:`StanceDynamics.swing_height`, :attr:`StanceDynamics.swing_rate`)."""
+        return rate < 0.0 and height <= -rate * self.window
+
+    def affine_wrench(self, mode: str, x: np.ndarray, u: np.ndarray):
+        """The new stance's wrench of the held input, ``w(τ) = w_a + w_b τ``.
+
+        ``mode`` the stance before the touchdown, ``x`` (10,) the measured state (the impact
+        is taken to happen at it), ``u`` (6,) the held input (its entry at the new stance
+        ankle is replaced by τ).  Returns ``(w_a, w_b, new_mode)``: ``w_a`` (3,) [N, N, N m]
+        and ``w_b`` (3,) its change per N m of τ [1/m, 1/m, 1].
+        """
+        new = _OTHER[mode]
+        qd_plus = self.biped.post_impact_velocity(x[:5], x[5:], _KIND[mode], self._data)
+        dyn = self.dyn
+        dyn.inverse_dynamics(new, x[:5], qd_plus, self._zero, wrench=True)
+        u0 = dyn.u.copy()
+        w0 = dyn.wrench.copy()
+        G = dyn.wrench_map(new)
+        D = dyn.input_map(new, self._D)
+        idx = self._idx[new]
+        DI = D[idx]
+        ubar = u[idx].astype(float)
+        k = self._ankle_in[new]
+        ubar[k] = 0.0
+        Z = np.linalg.solve(DI.T, G.T).T  # G D_I⁻¹ (3, 5): wrench per actuated input
+        return w0 + Z @ (ubar - u0[idx]), Z[:, k].copy(), new
+
+    def torque(self, mode: str, x: np.ndarray, u: np.ndarray) -> float:
+        """The τ [N m] maximising the smallest scaled margin of ``w(τ)`` (module doc)."""
+        self.count += 1
+        wa, wb, _ = self.affine_wrench(mode, x, u)
+        qp = self.qp
+        ma = np.asarray(qp.margins(wa)) * self._scale
+        slope = np.asarray(qp.margins(wa + wb)) * self._scale - ma  # the margins are affine
+        T = self.max_torque
+        cands = [-T, T]
+        for i in range(5):
+            for j in range(i + 1, 5):
+                ds = slope[i] - slope[j]
+                if ds != 0.0:
+                    t = (ma[j] - ma[i]) / ds
+                    if -T < t < T:
+                        cands.append(t)
+        c = np.asarray(cands)
+        worst = (ma[:, None] + slope[:, None] * c[None, :]).min(axis=0)
+        return float(c[int(np.argmax(worst))])
