@@ -27,11 +27,12 @@ The integral uses ``nodes`` Gauss–Legendre points (4 by default: a ranking, no
 dynamics and its wrench), the start sampled first and a candidate dropped at its first
 violating sample (after a push most fail at τ = 0); :meth:`MeasuredStatePlanner.evaluate` is
 the same cost and violation batched in numpy with the generated kernels, the reference a test
-holds the scoring to.  Measured on pushed MuJoCo runs (146 decisions of up to 441 candidates):
-~1.3 ms median per decision with the numpy evaluation after a τ = 0 screen, see the README for
-the compiled one.  Mode invariance is certified cheapest candidate first, one cubic at a time,
-by the compiled certificate of :class:`~gbmpc.realtime.edge_check.EdgeCheck` (the batched
-certificate's verdicts, held equal by a test), until one passes.  A 1-D refinement of ``h``
+holds the scoring to.  Measured on 146 decisions recorded in pushed MuJoCo runs (up to 441
+candidates each): 0.15 ms median, 0.34 ms p99 per decision, against 1.3 / 2.8 ms with the numpy
+evaluation after a τ = 0 screen (the plans identical).  Mode invariance is certified cheapest
+candidate first, one cubic at a time, by the compiled certificate of
+:class:`~gbmpc.realtime.edge_check.EdgeCheck` (the batched certificate's verdicts, held equal
+by a test), until one passes.  A 1-D refinement of ``h``
 (on the best target) may follow the grid.  The result names the best candidate and whether
 one was valid at all.
 """

@@ -102,6 +102,11 @@ class LandingPreload:
         self._zero = np.zeros(5)
         self._D = np.zeros((6, 5))
         self._data = biped.floating_data()  # this user's own Pinocchio workspace
+        self.count = 0
+        # one call now, so that no tick pays for first-call set-up (measured: 0.7-2.2 ms)
+        x = np.zeros(10)
+        x[1], x[2] = 0.2, -0.2
+        self.torque("L", x, np.zeros(6))
         #: ticks on which a torque was computed
         self.count = 0
 
