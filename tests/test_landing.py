@@ -68,6 +68,7 @@ def test_held_input_wrench_is_the_forward_dynamics(graph):
     """w(τ) = w_a + w_b τ against ABA of the held input in the new mode, then the ground
     reaction (force from the CoM acceleration, moment from the stance-ankle torque)."""
     pre = _preload()
+    dyn = StanceDynamics(BIPED)
     rng = np.random.default_rng(2)
     p = BIPED.params
     for x, mode in _pre_impact_states(graph, 20, 3):
@@ -75,11 +76,10 @@ def test_held_input_wrench_is_the_forward_dynamics(graph):
         wa, wb, new = pre.affine_wrench(mode, x, u)
         assert new == OTHER[mode]
         qd_plus = BIPED.impact(x[:5], x[5:], KIND[mode]).qd_plus
-        ankle = StanceDynamics(BIPED).ankle_index(new)
         for tau in (-40.0, 0.0, 25.0):
             held = u.copy()
-            held[ankle] = tau
-            held[StanceDynamics(BIPED).ankle_index(mode)] = 0.0  # the lifting foot: no effect
+            held[dyn.ankle_index(new)] = tau
+            held[dyn.ankle_index(mode)] = 0.0  # the lifting foot's ankle: no effect
             v = BIPED.forward_dynamics(x[:5], qd_plus, held, new)
             gr = BIPED.ground_reaction(x[:5], qd_plus, v, new)
             fx, n = gr.force
@@ -119,7 +119,7 @@ def test_a_touchdown_is_predicted_from_the_swing_ankle_height_and_rate(graph):
     pre = _preload(window=window)
     dyn = StanceDynamics(BIPED)
     rng = np.random.default_rng(6)
-    seen = []
+    got, expect, clear = [], [], []
     for i in rng.choice(np.flatnonzero(graph.kinds != "post_impact"), 300):
         x, mode = graph.states[i].copy(), str(graph.modes[i])
         x[5:] += rng.normal(0.0, 0.5, 5)
@@ -132,9 +132,13 @@ def test_a_touchdown_is_predicted_from_the_swing_ankle_height_and_rate(graph):
         ) / (2.0 * eps)
         assert dyn.swing_height == pytest.approx(y, abs=1e-12)
         assert dyn.swing_rate == pytest.approx(yd, abs=1e-7)
-        seen.append(pre.imminent(dyn.swing_height, dyn.swing_rate))
-        assert seen[-1] == (dyn.swing_rate < 0.0 and dyn.swing_height <= -dyn.swing_rate * window)
-    assert 10 <= sum(seen) <= len(seen) - 10
+        got.append(pre.imminent(dyn.swing_height, dyn.swing_rate))
+        expect.append(yd < 0.0 and y <= -yd * window)  # from the model's height alone
+        clear.append(abs(y + yd * window) > 1e-6 and abs(yd) > 1e-6)  # not on the boundary
+    got, expect, clear = np.array(got), np.array(expect), np.array(clear)
+    assert clear.sum() >= 280
+    np.testing.assert_array_equal(got[clear], expect[clear])
+    assert 10 <= expect[clear].sum() <= clear.sum() - 10
 
 
 @pytest.mark.parametrize(("kw", "field"), [({"window": 0.0}, "window"), ({"max_torque": -1.0},

@@ -184,12 +184,11 @@ class MeasuredStatePlanner:
         self._grids: dict = {}  # (subgraph, mode, inside) -> candidate nodes, times, buffers
         # the one-cubic check under these options: the candidates' scoring and certificate
         # here, the controller's check of re-anchors and edge starts
-        self._dyn = StanceDynamics(biped)
         #: :class:`EdgeCheck` with these options' contact limits and samples
         self.check = EdgeCheck(
-            self._dyn, options.normal_min, options.mu, options.cop_margin, options.nodes
-        )
-        self._zero = np.zeros(5)
+            StanceDynamics(biped), options.normal_min, options.mu, options.cop_margin,
+            options.nodes,
+        )  # fmt: skip
         self.calls = 0
 
     def candidates(self, sub: Subgraph, mode: str) -> np.ndarray:

@@ -470,15 +470,23 @@ class Biped:
         to the paper's coordinates by ``v_pin = T v``.
         """
         fm = self._float
-        j, M = fm.frames[f"ankle_{side}"]
         qe = fm.T @ np.concatenate([q, [0.0, 0.0]])
-        data = fm.data
-        pin.computeJointJacobians(fm.model, data, qe)
-        # the ankle point's Jacobian: joint Jacobian shifted to the point (world-aligned axes)
+        pin.computeJointJacobians(fm.model, fm.data, qe)
+        return self._ankle_rows(fm.data, side)
+
+    def _ankle_rows(self, data: pin.Data, side: str) -> np.ndarray:
+        """E (2, 7) of the ``side`` ankle from ``data`` after ``computeJointJacobians``.
+
+        The joint Jacobian shifted to the ankle point (world-aligned axes): the rows x, y of
+        ``v_p = v_o + ω × r``, written out (``np.cross`` costs ~30 µs here), in the paper's
+        coordinates by ``v_pin = T v``.
+        """
+        fm = self._float
+        j, M = fm.frames[f"ankle_{side}"]
         J6 = pin.getJointJacobian(fm.model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         r = data.oMi[j].rotation @ M.translation  # joint origin -> ankle, world axes
-        Jp = J6[:3] + np.cross(J6[3:].T, r).T  # v_p = v_o + ω × r
-        return Jp[:2] @ fm.T
+        Jxy = np.vstack([J6[0] + J6[4] * r[2] - J6[5] * r[1], J6[1] + J6[5] * r[0] - J6[3] * r[2]])
+        return Jxy @ fm.T
 
     def impact(self, q, qd_minus, kind) -> ImpactResult:
         """Rigid, perfectly inelastic strike of the swing foot (H_LR or H_RL).
@@ -540,18 +548,9 @@ class Biped:
         old, new = IMPACTS[kind]
         qe = fm.T @ np.concatenate([q, [0.0, 0.0]])
         pin.computeJointJacobians(fm.model, data, qe)
-        E = {}
-        for side in (_STANCE[old], _STANCE[new]):
-            j, M = fm.frames[f"ankle_{side}"]
-            J6 = pin.getJointJacobian(fm.model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-            r = data.oMi[j].rotation @ M.translation  # joint origin -> ankle, world axes
-            # the point's rows x, y of v_o + ω × r, written out (np.cross costs ~30 µs here)
-            Jxy = np.vstack(
-                [J6[0] + J6[4] * r[2] - J6[5] * r[1], J6[1] + J6[5] * r[0] - J6[3] * r[2]]
-            )
-            E[side] = Jxy @ fm.T
-        qe_minus = np.concatenate([qd_minus, -E[_STANCE[old]][:, :5] @ qd_minus])
-        E_pin = E[_STANCE[new]] @ fm.Tinv
+        E_old, E_new = self._ankle_rows(data, _STANCE[old]), self._ankle_rows(data, _STANCE[new])
+        qe_minus = np.concatenate([qd_minus, -E_old[:, :5] @ qd_minus])
+        E_pin = E_new @ fm.Tinv
         v_after = pin.impulseDynamics(fm.model, data, qe, fm.T @ qe_minus, E_pin, 0.0, 0.0)
         return (fm.Tinv @ v_after)[:5]
 

@@ -38,14 +38,13 @@ import math
 
 import numpy as np
 
-from gbmpc.model import Biped
+from gbmpc.model import IMPACTS, Biped
 from gbmpc.realtime.contact_qp import ContactQP
 from gbmpc.realtime.dynamics import StanceDynamics
 
 __all__ = ["LandingPreload"]
 
-_KIND = {"L": "LR", "R": "RL"}
-_OTHER = {"L": "R", "R": "L"}
+_KIND = {old: kind for kind, (old, _) in IMPACTS.items()}  # the impact that ends a mode
 
 
 class LandingPreload:
@@ -125,12 +124,13 @@ class LandingPreload:
         ankle is replaced by τ).  Returns ``(w_a, w_b, new_mode)``: ``w_a`` (3,) [N, N, N m]
         and ``w_b`` (3,) its change per N m of τ [1/m, 1/m, 1].
         """
-        new = _OTHER[mode]
-        qd_plus = self.biped.post_impact_velocity(x[:5], x[5:], _KIND[mode], self._data)
+        kind = _KIND[mode]
+        new = IMPACTS[kind][1]
+        qd_plus = self.biped.post_impact_velocity(x[:5], x[5:], kind, self._data)
         dyn = self.dyn
-        dyn.inverse_dynamics(new, x[:5], qd_plus, self._zero, wrench=True)
-        u0 = dyn.u.copy()
-        w0 = dyn.wrench.copy()
+        # u and the wrench of zero acceleration (the wrench and input maps leave both buffers)
+        u0 = dyn.inverse_dynamics(new, x[:5], qd_plus, self._zero, wrench=True)
+        w0 = dyn.wrench
         G = dyn.wrench_map(new)
         D = dyn.input_map(new, self._D)
         idx = self._idx[new]
