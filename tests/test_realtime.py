@@ -116,6 +116,28 @@ def test_inverse_dynamics_then_forward_dynamics_returns_the_acceleration(mode, p
         np.testing.assert_allclose(biped.forward_dynamics(q, qd, u_pin, mode), v, atol=1e-9)
 
 
+@pytest.mark.parametrize("mode", ["L", "R"])
+def test_segment_reference_in_pinocchio_coordinates_is_the_cubic_acceleration(mode):
+    # the rows a segment keeps (rows_to_pin of the fit's v* = C0 + C1 τ, compiled, no BLAS)
+    # are Pinocchio's coordinates of the cubic's second derivative: forward dynamics of the
+    # input they produce returns d²q*/dτ² of the cubic itself (an independent polynomial)
+    dyn = StanceDynamics(BIPED)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        x0, x1 = np.r_[Q0, rng.normal(size=5)], np.r_[Q0 + 0.1 * rng.normal(size=5), 0 * Q0]
+        h = float(rng.uniform(0.1, 0.5))
+        K = fit_cubic(x0, x1, h, np.empty((6, 5)))
+        Cp = dyn.rows_to_pin(mode, K[4:], np.empty((2, 5)))
+        np.testing.assert_allclose(Cp, K[4:] @ BIPED.stance_model(mode).T.T, rtol=1e-14, atol=1e-12)
+        for tau in (0.0, 0.4 * h, h):
+            a = 2.0 * K[2] + 6.0 * tau * K[3]  # the cubic's second derivative
+            dyn.v_pin[:] = Cp[0] + tau * Cp[1]
+            q = K[0] + tau * (K[1] + tau * (K[2] + tau * K[3]))
+            x = np.r_[q, K[1] + tau * (2.0 * K[2] + 3.0 * tau * K[3])]
+            u = dyn.inverse_dynamics_pin(mode, x).copy()
+            np.testing.assert_allclose(BIPED.forward_dynamics(x[:5], x[5:], u, mode), a, atol=1e-8)
+
+
 @pytest.mark.parametrize("params", list(PARAMS.values()), ids=list(PARAMS))
 def test_compiled_inverse_dynamics_equals_pinocchio(params):
     """u and (F_x, N, m_a) of the compiled Newton–Euler pass equal Pinocchio's RNEA

@@ -255,7 +255,7 @@ class _Segment:
         self.K = K
         self.A = K[:4]  # (4, 5): q* = A0 + A1 τ + A2 τ² + A3 τ³
         # K[4:] (2, 5): v* = C0 + C1 τ, kept as the same rows in Pinocchio coordinates
-        dyn.to_pin(self.mode, K[4:], self.Cp)
+        dyn.rows_to_pin(self.mode, K[4:], self.Cp)
         self.x0 = x0.copy()  # the anchor (measured state at t0)
 
 
@@ -426,6 +426,7 @@ class GraphController:
         # graph arrays
         E = graph.edges
         self._X = np.array(graph.states, dtype=float, order="C")  # writable rows: the check's x1
+        self._Xr = list(self._X)  # the same rows as views, indexed without numpy's getitem
         self._modes = graph.modes
         self._kinds = graph.kinds
         self._dst = E.dst
@@ -477,7 +478,6 @@ class GraphController:
         self._planner = MeasuredStatePlanner(graph, biped, planner) if law == "mpc" else None
         if self._planner is not None:  # the one-cubic check of re-anchors and edge starts
             self._check = self._planner.check  # the planner's limits; calls never interleave
-            self._Kc = np.zeros((6, 5))
         self._t_replan = -math.inf
         if policy is None:
             policy = TablePolicy(graph)
@@ -519,16 +519,6 @@ class GraphController:
     def _fit(self, x0: np.ndarray, x1: np.ndarray, h: float) -> np.ndarray:
         """Coefficients (6, 5) of the cubic from x0 to x1 in h s (a new array per segment)."""
         return self._fitter.fit(x0, x1, h, np.empty((6, 5)))
-
-    def _fitted(self, x0: np.ndarray, dst: int, h: float) -> np.ndarray:
-        """``_fit(x0, X[dst], h)``: law "mpc" copies the cubic its check just fitted.
-
-        Called right after :meth:`_plan_valid` with the same arguments (an edge start or a
-        re-anchor), whatever its verdict; nothing else writes that buffer.
-        """
-        if self._planner is not None:
-            return self._Kc.copy()
-        return self._fit(x0, self._X[dst], h)
 
     def _sub(self):
         """The active motion's subgraph, from the edge policy."""
@@ -813,12 +803,14 @@ class GraphController:
         if t1 - t < 0.5 * h:
             t1 = t + h
             detail = f"re-timed ({t - t_plan:.3g} s late)"
-        if self._planner is not None and not self._plan_valid(x, node, dst, t1 - t):
-            if self._replan(
+        if self._planner is not None:
+            K = np.empty((6, 5))  # the segment's own: the check fits into it
+            if not self._plan_valid(x, node, dst, t1 - t, K) and self._replan(
                 t, x, node, f"{event}: edge to {dst} not valid from the measured state", False
             ):
                 return
-        K = self._fitted(x, dst, t1 - t)
+        else:
+            K = self._fit(x, self._Xr[dst], t1 - t)
         self._push(
             _Segment(
                 t,
@@ -836,15 +828,18 @@ class GraphController:
         )
         self.log.append(Decision(t, event, self._motion, node, e, dst, h, detail))
 
-    def _plan_valid(self, x: np.ndarray, node: int, dst: int, h: float, tol: float = 0.0) -> bool:
+    def _plan_valid(
+        self, x: np.ndarray, node: int, dst: int, h: float, K: np.ndarray, tol: float = 0.0
+    ) -> bool:
         """Is the cubic from the measured x to dst in h mode-invariant and contact-valid?
 
-        ``tol`` is the contact violation (over the weight, :meth:`MeasuredStatePlanner.evaluate`)
-        accepted as valid.
+        The cubic is fitted into ``K`` (6, 5) (:meth:`_fit`'s rows) whatever the verdict;
+        ``tol`` is the contact violation (over the weight,
+        :meth:`MeasuredStatePlanner.evaluate`) accepted as valid.
         """
         tic = time.perf_counter()
         valid = self._check.fit_valid(
-            x, self._X[dst], h, self._Kc, self._left_of[node], self._pre_of[dst], tol
+            x, self._Xr[dst], h, K, self._left_of[node], self._pre_of[dst], tol
         )
         self.decision_times.append(time.perf_counter() - tic)
         return valid
@@ -865,7 +860,7 @@ class GraphController:
             )
             return False
         t1 = t + plan.h
-        K = self._fit(x, self._X[plan.node], plan.h)
+        K = self._fit(x, self._Xr[plan.node], plan.h)
         self._push(
             _Segment(
                 t, t1, self._t_next(t, t1), K, x, mode, -1, node, plan.node, "replan", self._dyn
@@ -897,9 +892,13 @@ class GraphController:
                         seg.t_next = self._t_next(t, seg.t1)  # on the cubic: keep it
                         self._reanchors_kept += 1
                         continue
-                if self._planner is not None and not self._plan_valid(
-                    x, seg.src, seg.dst, seg.t1 - t, self.reanchor_tolerance
-                ):
+                K = None
+                if self._planner is not None:
+                    K = np.empty((6, 5))  # the new segment's own: the check fits into it
+                    ok = self._plan_valid(
+                        x, seg.src, seg.dst, seg.t1 - t, K, self.reanchor_tolerance
+                    )
+                if K is not None and not ok:
                     # law "mpc": the re-anchored cubic is not contact-valid from the measured
                     # state: re-plan (target and arrival); failing that, late in the edge keep
                     # the current cubic under the QP (the 1/h² accelerations of a late
@@ -918,7 +917,8 @@ class GraphController:
                                 seg.hold = 2
                         self._reanchor_skips += 1
                         continue
-                K = self._fitted(x, seg.dst, seg.t1 - t)
+                if K is None:
+                    K = self._fit(x, self._Xr[seg.dst], seg.t1 - t)
                 self._push(
                     _Segment(
                         t,
@@ -1004,7 +1004,7 @@ class GraphController:
         the simulator's own call at that time (after a step, a push or a touchdown) carries the
         accepted state.
         """
-        K = self._fit(x, self._X[seg.dst], seg.t1 - seg.t0)
+        K = self._fit(x, self._Xr[seg.dst], seg.t1 - seg.t0)
         seg.set(K, x, self._dyn)
 
     def _segment_at(self, t: float) -> _Segment:

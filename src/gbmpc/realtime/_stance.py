@@ -33,7 +33,7 @@ import math
 
 from numba import njit
 
-__all__ = ["stance_input"]
+__all__ = ["rows_times", "stance_input"]
 
 
 @njit(cache=False, nogil=True)
@@ -154,3 +154,19 @@ def stance_input(p, x, vin, V, P, T, ankle, ah, stance_left, u, w, qp):
     y = lt * (c1 - c3) + ls * (c2 - c4)
     yd = -lt * s1 * d1 - ls * s2 * d2 + lt * s3 * d3 + ls * s4 * d4
     return fx, fn, ma, y, yd
+
+
+@njit(cache=False, nogil=True)
+def rows_times(R, M, out):
+    """``out = R M`` for C-contiguous float (k, 5) ``R``, (5, 5) ``M``, (k, 5) ``out``.
+
+    Each entry summed in the order j = 0..4 (that of the dgemm of numpy's OpenBLAS on
+    this project's machines); no BLAS call: a small product inside a 1 kHz tick whose code
+    is cold (a decision tick) costs ~7 µs through ``np.dot``, ~1 µs here.
+    """
+    for i in range(R.shape[0]):
+        for k in range(M.shape[1]):
+            acc = 0.0
+            for j in range(M.shape[0]):
+                acc += R[i, j] * M[j, k]
+            out[i, k] = acc

@@ -33,7 +33,7 @@ import pinocchio as pin
 
 from gbmpc.model import MODES, Biped
 from gbmpc.model.kernels import param_vector
-from gbmpc.realtime._stance import stance_input
+from gbmpc.realtime._stance import rows_times, stance_input
 
 __all__ = ["StanceDynamics"]
 
@@ -100,8 +100,9 @@ class StanceDynamics:
         self._lower = np.tril(np.ones((5, 5), dtype=bool), -1)
         self._tau = np.zeros(5)
         self._du = np.zeros(6)
-        # compile the kernel now (once per process), never inside the control loop
+        # compile the kernels now (once per process), never inside the control loop
         self.inverse_dynamics("L", self._v, self._v, self._v)
+        self.rows_to_pin("L", self._G[:2], self._MT[:2])
 
     def inverse_dynamics(self, mode: str, q, qd, v, wrench: bool = False) -> np.ndarray:
         """u (6,) [N m] giving q̈ = v at (q, q̇) in ``mode`` (eq. 5); also the wrench.
@@ -137,6 +138,15 @@ class StanceDynamics:
     def to_pin(self, mode: str, rows: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Rows of accelerations (k, 5) in Pinocchio coordinates (``rows Tᵀ``) into ``out``."""
         return np.dot(rows, self._m[mode].TT, out=out)
+
+    def rows_to_pin(self, mode: str, rows: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """:meth:`to_pin` of C-contiguous float rows (k, 5) into ``out`` (k, 5), compiled.
+
+        No BLAS call (:func:`~gbmpc.realtime._stance.rows_times`): the path of the ticks that
+        start a segment, where the code is cold and ``np.dot`` costs several µs.
+        """
+        rows_times(rows, self._m[mode].TT, out)
+        return out
 
     def wrench_map(self, mode: str, q=None) -> np.ndarray:
         """Rows G (3, 5) with d(F_x, N, m_a) = G δ for a change δ of the acceleration.
