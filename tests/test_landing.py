@@ -1,7 +1,7 @@
 """The landing ankle's torque (gbmpc.realtime.landing) against independent references.
 
-* the lean post-impact velocity equals :meth:`Biped.impact` (Pinocchio impulse dynamics with
-  all its checks);
+* the lean post-impact velocity and the compiled kernel's equal :meth:`Biped.impact`
+  (Pinocchio impulse dynamics with all its checks);
 * the wrench of the held input in the new stance, affine in the landing-ankle torque, equals
   Pinocchio's forward dynamics (ABA) of that input followed by the ground reaction;
 * the chosen torque maximises the smallest margin of the contact QP's rows (against a dense
@@ -22,7 +22,7 @@ import pytest
 from gbmpc.analysis.survival import Scenario, run_scenario
 from gbmpc.controller import GraphController
 from gbmpc.graph import GraphSpec, build_graph
-from gbmpc.model import Biped
+from gbmpc.model import Biped, BipedParams
 from gbmpc.realtime.contact_qp import ContactQP
 from gbmpc.realtime.dynamics import StanceDynamics
 from gbmpc.realtime.landing import LandingPreload
@@ -62,6 +62,23 @@ def test_post_impact_velocity_equals_the_impact(graph):
         ref = BIPED.impact(x[:5], x[5:], KIND[mode]).qd_plus
         got = BIPED.post_impact_velocity(x[:5], x[5:], KIND[mode], data)
         np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "params", [BipedParams(), BipedParams(m_body=27.0, l_thigh=0.43, l_shank=0.37)]
+)
+def test_compiled_post_impact_velocity_equals_pinocchio_impulse_dynamics(graph, params):
+    """The kernel's q̇⁺ (generalised momentum of the new stance kept, the landing ankle's
+    velocity from the old stance's kinematics) against :meth:`Biped.impact` (Pinocchio's
+    impulse dynamics on the floating model), both impacts, another robot too."""
+    biped = Biped(params)
+    pre = LandingPreload(biped, StanceDynamics(biped), ContactQP(StanceDynamics(biped)))
+    rng = np.random.default_rng(8)
+    for x, mode in _pre_impact_states(graph, 30, 9):
+        ref = biped.impact(x[:5], x[5:], KIND[mode]).qd_plus
+        pre.affine_wrench(mode, x, rng.normal(0.0, 30.0, 6))
+        scale = 1.0 + np.abs(ref).max()
+        np.testing.assert_allclose(pre.qd_plus, ref, rtol=0.0, atol=1e-12 * scale)
 
 
 def test_held_input_wrench_is_the_forward_dynamics(graph):

@@ -540,8 +540,9 @@ class Biped:
 
         The same impulse dynamics (Pinocchio's ``impulseDynamics`` on the floating model) with
         one joint-Jacobian pass for both ankles, none of the other results: for callers that
-        checked their inputs (the controller's landing torque, ~tens of µs).  ``data``: the
-        caller's own workspace (:meth:`floating_data`), else the biped's.
+        checked their inputs (~tens of µs; the controller's landing torque uses a compiled
+        closed form that a test holds to this).  ``data``: the caller's own workspace
+        (:meth:`floating_data`), else the biped's.
         """
         fm = self._float
         data = fm.data if data is None else data

@@ -28,8 +28,10 @@ centre of the admissible interval when there is one, the least violating torque 
 
 Before the touchdown the torque has no effect on the model (a massless foot); a plant with a
 real swing-foot actuator that holds the foot level (the MuJoCo plant's PD) overrides it.
-Nothing is validated per call (construction did); the impact map and the wrench map are
-Pinocchio's (~0.1 ms), only on the ticks inside the window (a few per step).
+Nothing is validated per call (construction did); the whole prediction is one compiled call
+(:mod:`gbmpc.realtime._landing`: the new stance's maps from the tick's Newton–Euler pass, the
+impact by conservation of the generalised momentum of the new stance, held to Pinocchio's
+impulse dynamics by a test), only on the ticks inside the window (a few per step).
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ import math
 import numpy as np
 
 from gbmpc.model import IMPACTS, Biped
+from gbmpc.model.kernels import param_vector
+from gbmpc.realtime import _landing
 from gbmpc.realtime.contact_qp import ContactQP
 from gbmpc.realtime.dynamics import StanceDynamics
 
@@ -91,16 +95,37 @@ class LandingPreload:
         p = biped.params
         margin = qp.limits.cop_margin
         lf = float(p.foot_toe + p.foot_heel) - 2.0 * margin  # the admissible foot length
-        self._scale = np.array([1.0, 1.0, 1.0, 1.0 / lf, 1.0 / lf])
         # per new mode: the actuated entries of u and the new stance ankle's place among them
         self._idx = {md: np.asarray(biped.input_indices(md), dtype=int) for md in ("L", "R")}
         self._ankle_in = {
             md: int(np.flatnonzero(self._idx[md] == dynamics.ankle_index(md))[0])
             for md in ("L", "R")
         }
-        self._zero = np.zeros(5)
-        self._D = np.zeros((6, 5))
-        self._data = biped.floating_data()  # this user's own Pinocchio workspace
+        # the compiled kernel's constants (:mod:`gbmpc.realtime._landing`), per ending mode
+        pv = np.array(param_vector(p), dtype=float)
+        self._pv, self._pv0 = pv, pv.copy()
+        self._pv0[-1] = 0.0  # gravity 0: the maps of the new stance
+        self._geo = (float(p.ankle_height), float(p.l_thigh), float(p.l_shank))
+        self._lim = np.array(
+            [
+                qp.limits.normal_min,
+                qp.limits.mu,
+                p.foot_toe - margin,
+                -p.foot_heel + margin,
+                1 / lf,
+            ],
+            dtype=float,
+        )
+        self._maps = {}
+        for old in ("L", "R"):
+            new = IMPACTS[_KIND[old]][1]
+            P, T, ankle = dynamics.kernel_maps(new)
+            idx = np.ascontiguousarray(self._idx[new], dtype=np.int64)
+            self._maps[old] = (old == "L", P, T, ankle, idx, self._ankle_in[new], new)
+        self._ws = np.zeros(_landing.workspace_size())
+        self._piv = np.zeros(5, dtype=np.int64)
+        self._wa, self._wb, self._qd = np.zeros(3), np.zeros(3), np.zeros(5)
+        self._x, self._u = np.zeros(10), np.zeros(6)
         self.count = 0
         # one call now, so that no tick pays for first-call set-up (measured: 0.7-2.2 ms)
         x = np.zeros(10)
@@ -122,41 +147,30 @@ class LandingPreload:
         ``mode`` the stance before the touchdown, ``x`` (10,) the measured state (the impact
         is taken to happen at it), ``u`` (6,) the held input (its entry at the new stance
         ankle is replaced by τ).  Returns ``(w_a, w_b, new_mode)``: ``w_a`` (3,) [N, N, N m]
-        and ``w_b`` (3,) its change per N m of τ [1/m, 1/m, 1].
+        and ``w_b`` (3,) its change per N m of τ [1/m, 1/m, 1] (the kernel's buffers: the
+        next call overwrites them); :attr:`qd_plus` holds the predicted post-impact velocity.
         """
-        kind = _KIND[mode]
-        new = IMPACTS[kind][1]
-        qd_plus = self.biped.post_impact_velocity(x[:5], x[5:], kind, self._data)
-        dyn = self.dyn
-        # u and the wrench of zero acceleration (the wrench and input maps leave both buffers)
-        u0 = dyn.inverse_dynamics(new, x[:5], qd_plus, self._zero, wrench=True)
-        w0 = dyn.wrench
-        G = dyn.wrench_map(new)
-        D = dyn.input_map(new, self._D)
-        idx = self._idx[new]
-        DI = D[idx]
-        ubar = u[idx].astype(float)
-        k = self._ankle_in[new]
-        ubar[k] = 0.0
-        Z = np.linalg.solve(DI.T, G.T).T  # G D_I⁻¹ (3, 5): wrench per actuated input
-        return w0 + Z @ (ubar - u0[idx]), Z[:, k].copy(), new
+        left, P, T, ankle, idx, k, new = self._maps[mode]
+        self._x[:] = x
+        self._u[:] = u
+        _landing.affine_wrench(
+            self._pv, self._pv0, self._x, self._u, left, *self._geo, P, T, ankle, idx, k,
+            self._ws, self._piv, self._wa, self._wb, self._qd,
+        )  # fmt: skip
+        return self._wa, self._wb, new
+
+    @property
+    def qd_plus(self) -> np.ndarray:
+        """The post-impact velocity q̇⁺ (5,) [rad/s] of the last call (a copy)."""
+        return self._qd.copy()
 
     def torque(self, mode: str, x: np.ndarray, u: np.ndarray) -> float:
         """The τ [N m] maximising the smallest scaled margin of ``w(τ)`` (module doc)."""
         self.count += 1
-        wa, wb, _ = self.affine_wrench(mode, x, u)
-        qp = self.qp
-        ma = np.asarray(qp.margins(wa)) * self._scale
-        slope = np.asarray(qp.margins(wa + wb)) * self._scale - ma  # the margins are affine
-        T = self.max_torque
-        cands = [-T, T]
-        for i in range(5):
-            for j in range(i + 1, 5):
-                ds = slope[i] - slope[j]
-                if ds != 0.0:
-                    t = (ma[j] - ma[i]) / ds
-                    if -T < t < T:
-                        cands.append(t)
-        c = np.asarray(cands)
-        worst = (ma[:, None] + slope[:, None] * c[None, :]).min(axis=0)
-        return float(c[int(np.argmax(worst))])
+        left, P, T, ankle, idx, k, _ = self._maps[mode]
+        self._x[:] = x
+        self._u[:] = u
+        return _landing.landing_torque(
+            self._pv, self._pv0, self._x, self._u, left, *self._geo, P, T, ankle, idx, k,
+            self._ws, self._piv, self._wa, self._wb, self._qd, self._lim, self.max_torque,
+        )  # fmt: skip
