@@ -37,6 +37,7 @@ import numpy as np
 from gbmpc import __version__
 from gbmpc.analysis.survival import Scenario, survival_sweep
 from gbmpc.controller import LAWS, GraphController
+from gbmpc.fileio import atomic_write_text
 from gbmpc.model import Biped, BipedParams
 from gbmpc.simulate import breakpoints, simulate
 
@@ -347,10 +348,7 @@ def main():
         }
         for k, v in sw.items():
             print(k, v.push_forward, v.push_backward, v.mass_up, v.mass_down, v.sims)
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    tmp = OUT.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(res, indent=1, default=float))
-    os.replace(tmp, OUT)
+    atomic_write_text(OUT, json.dumps(res, indent=1, default=float))
     print("wrote", OUT)
 
 

@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
 import timeit
 from pathlib import Path
 
 import numpy as np
 
 from gbmpc import kernels
+from gbmpc.fileio import atomic_write_text
 from gbmpc.model import Biped
 
 
@@ -75,10 +74,7 @@ def main(argv=None) -> None:
             f" {row['M+h reference']:>9.2f}"
         )
     if args.out is not None:
-        fd, tmp = tempfile.mkstemp(dir=args.out.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            json.dump({"unit": "us per state", "rows": rows}, f, indent=2)
-        os.replace(tmp, args.out)
+        atomic_write_text(args.out, json.dumps({"unit": "us per state", "rows": rows}, indent=2))
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from gbmpc import __version__
+from gbmpc.fileio import atomic_write_text
 from gbmpc.graph import GraphSpec, build_graph
 from gbmpc.model import IMPACTS, Biped
 from gbmpc.realtime.contact_qp import ContactQP
@@ -142,10 +143,7 @@ def main() -> None:
         "torque": res,
         **ratios,
     }
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    tmp = OUT.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(out, indent=2) + "\n")
-    os.replace(tmp, OUT)
+    atomic_write_text(OUT, json.dumps(out, indent=2) + "\n")
     print(json.dumps(out, indent=2))
 
 

@@ -25,7 +25,6 @@ import argparse
 import json
 import os
 import platform
-import tempfile
 import time
 from pathlib import Path
 
@@ -100,6 +99,7 @@ def main(argv=None) -> int:
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "paper.toml")
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args(argv)
+    from gbmpc.fileio import atomic_write_text
     from gbmpc.model import Biped
     from gbmpc.plants import HybridPlant, MujocoContact, MujocoPlant
 
@@ -137,11 +137,7 @@ def main(argv=None) -> int:
             row = {"parameter": name, "value": v, **row}
             print(json.dumps(row))
             res["sensitivity"].append(row)
-    args.out.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=args.out, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(json.dumps(res, indent=1) + "\n")
-    os.replace(tmp, args.out / "mujoco.json")
+    atomic_write_text(args.out / "mujoco.json", json.dumps(res, indent=1) + "\n")
     print(f"wrote {args.out / 'mujoco.json'}")
     return 0
 

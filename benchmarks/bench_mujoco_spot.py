@@ -21,6 +21,7 @@ import numpy as np
 
 from gbmpc import Biped
 from gbmpc.controller import GraphController
+from gbmpc.fileio import atomic_write_text
 from gbmpc.graph import GraphSpec, build_graph
 from gbmpc.plants import MujocoPlant
 from gbmpc.simulate import Push
@@ -77,9 +78,7 @@ def main() -> None:
         "load_avg": list(os.getloadavg()),
     }
     out = Path(args.out)
-    tmp = out.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
-    os.replace(tmp, out)
+    atomic_write_text(out, json.dumps(doc, indent=1) + "\n")
     print("wrote", out)
 
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from gbmpc import __version__
 from gbmpc.analysis.survival import Scenario, run_scenario
+from gbmpc.fileio import atomic_write_text
 from gbmpc.graph import GraphSpec, build_graph
 from gbmpc.model import Biped
 from gbmpc.realtime.contact_qp import ContactLimits, ContactQP
@@ -131,10 +132,7 @@ def main() -> None:
         "problems": len(probs),
         "solvers": res,
     }
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    tmp = OUT.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(out, indent=2) + "\n")
-    os.replace(tmp, OUT)
+    atomic_write_text(OUT, json.dumps(out, indent=2) + "\n")
     print(json.dumps(out, indent=2))
 
 

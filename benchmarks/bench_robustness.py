@@ -22,7 +22,6 @@ import json
 import os
 import platform
 import sys
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, replace
@@ -41,6 +40,7 @@ from gbmpc.analysis.robustness import (
     summary_markdown,
 )
 from gbmpc.controller import LAWS
+from gbmpc.fileio import atomic_write_text
 from gbmpc.graph import GraphSpec, build_graph
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -133,18 +133,8 @@ def _merge(dst: dict, src: dict) -> None:
 
 
 def _write_atomic(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=1, allow_nan=False)
-            fh.write("\n")
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write ``data`` as JSON at ``path`` atomically; NaN/inf refused before anything is written."""
+    atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
 
 
 def _rel(path) -> str:
@@ -226,11 +216,7 @@ def _report(data: dict, args) -> None:
     if args.markdown:
         text = summary_markdown(data, args.plant)
         path = Path(args.markdown)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
+        atomic_write_text(path, text)
         print(text)
 
 

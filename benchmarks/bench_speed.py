@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from gbmpc import __version__
+from gbmpc.fileio import atomic_write_text
 from gbmpc.gait import speed_base
 from gbmpc.gait.speed import continuation_path, gait_at_speed
 from gbmpc.model import Biped
@@ -65,10 +66,7 @@ def main(argv=None) -> int:
         chain_cpu_s=sum(r["cpu_s"] for r in rows),
     )
     path = Path(a.out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(out, indent=1) + "\n")
-    os.replace(tmp, path)
+    atomic_write_text(path, json.dumps(out, indent=1) + "\n")
     print(
         f"chain to {a.to:+.2f} m/s: wall {out['chain_wall_s']:.1f} s, cpu "
         f"{out['chain_cpu_s']:.1f} s; wrote {path}"
