@@ -36,7 +36,7 @@ from gbmpc.realtime.landing import LandingPreload
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = Path(__file__).parent / "results" / "landing.json"
-KIND = {"L": "LR", "R": "RL"}
+KIND = {old: kind for kind, (old, _) in IMPACTS.items()}  # the impact that ends a mode
 
 
 class PinocchioLanding:

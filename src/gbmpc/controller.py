@@ -892,13 +892,13 @@ class GraphController:
                         seg.t_next = self._t_next(t, seg.t1)  # on the cubic: keep it
                         self._reanchors_kept += 1
                         continue
-                K = None
+                K, ok = None, True
                 if self._planner is not None:
                     K = np.empty((6, 5))  # the new segment's own: the check fits into it
                     ok = self._plan_valid(
                         x, seg.src, seg.dst, seg.t1 - t, K, self.reanchor_tolerance
                     )
-                if K is not None and not ok:
+                if not ok:
                     # law "mpc": the re-anchored cubic is not contact-valid from the measured
                     # state: re-plan (target and arrival); failing that, late in the edge keep
                     # the current cubic under the QP (the 1/h² accelerations of a late

@@ -95,12 +95,6 @@ class LandingPreload:
         p = biped.params
         margin = qp.limits.cop_margin
         lf = float(p.foot_toe + p.foot_heel) - 2.0 * margin  # the admissible foot length
-        # per new mode: the actuated entries of u and the new stance ankle's place among them
-        self._idx = {md: np.asarray(biped.input_indices(md), dtype=int) for md in ("L", "R")}
-        self._ankle_in = {
-            md: int(np.flatnonzero(self._idx[md] == dynamics.ankle_index(md))[0])
-            for md in ("L", "R")
-        }
         # the compiled kernel's constants (:mod:`gbmpc.realtime._landing`), per ending mode
         pv = np.array(param_vector(p), dtype=float)
         self._pv, self._pv0 = pv, pv.copy()
@@ -120,8 +114,10 @@ class LandingPreload:
         for old in ("L", "R"):
             new = IMPACTS[_KIND[old]][1]
             P, T, ankle = dynamics.kernel_maps(new)
-            idx = np.ascontiguousarray(self._idx[new], dtype=np.int64)
-            self._maps[old] = (old == "L", P, T, ankle, idx, self._ankle_in[new], new)
+            # the new mode's actuated entries of u and the new stance ankle's place among them
+            idx = np.asarray(biped.input_indices(new), dtype=np.int64)
+            k = int(np.flatnonzero(idx == ankle)[0])
+            self._maps[old] = (old == "L", P, T, ankle, idx, k, new)
         self._ws = np.zeros(_landing.workspace_size())
         self._piv = np.zeros(5, dtype=np.int64)
         self._wa, self._wb, self._qd = np.zeros(3), np.zeros(3), np.zeros(5)
